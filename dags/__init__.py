@@ -1,0 +1,1 @@
+"""Airflow DAGs: thin wrappers that call `pipeline`."""

@@ -1,0 +1,1 @@
+"""Pure numerics: term-frequency matrices, LSA, Gibbs LDA, online VB, baselines, evaluation."""

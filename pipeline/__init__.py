@@ -1,0 +1,1 @@
+"""The imperative shell: configuration, stages, executors and the `awh` command line."""

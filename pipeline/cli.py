@@ -1,0 +1,181 @@
+"""The ``awh`` command line. It parses options and hands over to one function per command.
+
+Every error the project raises on purpose (:class:`warehouse.errors.AwhError`) is printed as one
+line on stderr with exit status 1; anything else is a bug, printed as one line too unless
+``--debug`` asks for the traceback.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import click
+
+from warehouse.errors import AwhError
+
+EXIT_ERROR = 1
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+
+class CliState:
+    """What the group's options leave for the commands."""
+
+    def __init__(self, warehouse: str | None, debug: bool) -> None:
+        self.warehouse_option = warehouse
+        self.debug = debug
+
+    @property
+    def root(self) -> Path:
+        from pipeline.workspace import resolve_root
+
+        return resolve_root(self.warehouse_option)
+
+
+pass_state = click.make_pass_decorator(CliState)
+
+
+def _print_version(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
+    if not value or ctx.resilient_parsing:
+        return
+    import importlib.metadata
+
+    from warehouse.ledger import code_version
+
+    click.echo(f"awh {importlib.metadata.version('activity-warehouse')} ({code_version()})")
+    ctx.exit()
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.option("--warehouse", "-w", metavar="DIR", envvar="AWH_WAREHOUSE", show_envvar=True,
+              help="Warehouse root (default ./warehouse).")
+@click.option("--debug", is_flag=True, help="Show tracebacks and debug logs.")
+@click.option("--verbose", "-v", is_flag=True, help="Show info logs.")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True,
+              callback=_print_version, help="Show the version and exit.")
+@click.pass_context
+def cli(ctx: click.Context, warehouse: str | None, debug: bool, verbose: bool) -> None:
+    """activity-warehouse: robot logs in, human activities out, queryable in SQL."""
+    level = logging.DEBUG if debug else logging.INFO if verbose else logging.WARNING
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", force=True)
+    ctx.obj = CliState(warehouse, debug)
+
+
+@cli.command()
+@click.option("--config", "config_file", type=click.Path(path_type=Path), metavar="FILE",
+              help="awh.toml to build the warehouse with (default: the paper's parameters).")
+@pass_state
+def init(state: CliState, config_file: Path | None) -> None:
+    """Create a warehouse with its configuration."""
+    from pipeline.config import Config, load_config
+    from pipeline.workspace import init_warehouse
+
+    config = load_config(config_file) if config_file else Config()
+    result = init_warehouse(state.root, config)
+    if result.created:
+        click.echo(f"created warehouse {result.warehouse.root}")
+        click.echo(f"  configuration: {result.warehouse.config_path}")
+        click.echo(f"  catalog:       {result.warehouse.catalog_path}")
+    else:
+        click.echo(f"warehouse {result.warehouse.root} already exists with this configuration")
+
+
+@cli.command()
+@click.option("--partitions", is_flag=True, help="List every partition, not only totals.")
+@pass_state
+def status(state: CliState, partitions: bool) -> None:
+    """Partitions per table, the last runs, model snapshots."""
+    from pipeline.status import status_lines, warehouse_status
+    from pipeline.workspace import open_warehouse
+
+    warehouse, _ = open_warehouse(state.root)
+    for line in status_lines(warehouse_status(warehouse), partitions=partitions):
+        click.echo(line)
+
+
+@cli.command()
+@click.argument("query")
+@click.option("--format", "fmt", type=click.Choice(["table", "csv", "json"]), default="table",
+              show_default=True, help="Output format.")
+@pass_state
+def sql(state: CliState, query: str, fmt: str) -> None:
+    """Run a read-only SQL QUERY against the catalog (DuckDB)."""
+    from pipeline.output import render
+    from pipeline.workspace import open_warehouse
+    from warehouse.catalog import query as run_query
+
+    warehouse, _ = open_warehouse(state.root)
+    click.echo(render(run_query(warehouse, query), fmt))
+
+
+@cli.command()
+@pass_state
+def catalog(state: CliState) -> None:
+    """Rebuild catalog.duckdb from the lake."""
+    from pipeline.workspace import open_warehouse, stage_run
+    from warehouse.catalog import build_catalog
+
+    warehouse, _ = open_warehouse(state.root)
+    with stage_run(warehouse, "catalog", refresh_catalog=False):
+        summary = build_catalog(warehouse)
+    click.echo(f"catalog {summary.path}: views over the lake for {len(summary.views)} tables, "
+               f"empty tables for {len(summary.empty_tables)} without data yet")
+
+
+@cli.group()
+def config() -> None:
+    """Show the configuration."""
+
+
+@config.command("show")
+@click.option("--defaults", is_flag=True, help="Show the defaults instead of the warehouse's.")
+@pass_state
+def config_show(state: CliState, defaults: bool) -> None:
+    """Print the warehouse's configuration as TOML."""
+    from pipeline.config import Config, to_toml
+    from pipeline.workspace import open_warehouse
+
+    config_ = Config() if defaults else open_warehouse(state.root)[1]
+    click.echo(to_toml(config_), nl=False)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``awh`` console script; returns the exit status."""
+    args = sys.argv[1:] if argv is None else argv
+    debug = "--debug" in args
+    try:
+        cli.main(args=args, prog_name="awh", standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("awh: interrupted", err=True)
+        return EXIT_INTERRUPTED
+    except click.ClickException as err:
+        err.show()
+        return EXIT_USAGE if isinstance(err, click.UsageError) else EXIT_ERROR
+    except click.exceptions.Exit as err:
+        return err.exit_code
+    except AwhError as err:
+        if debug:
+            raise
+        click.echo(f"awh: error: {err}", err=True)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        click.echo("awh: interrupted", err=True)
+        return EXIT_INTERRUPTED
+    except Exception as err:
+        if debug:
+            raise
+        where = err.__traceback__
+        while where is not None and where.tb_next is not None:
+            where = where.tb_next
+        place = f" at {where.tb_frame.f_code.co_filename}:{where.tb_lineno}" if where else ""
+        first_line = (str(err).splitlines() or [""])[0]
+        click.echo(f"awh: internal error: {type(err).__name__}: {first_line}{place} "
+                   "(a bug; rerun with --debug for the traceback)", err=True)
+        return EXIT_ERROR
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,129 @@
+"""Opening, creating and writing to a warehouse from the shell: root, config, lock and ledger."""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import logging
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pipeline.config import Config, changed_parameters, load_config, to_toml
+from pipeline.errors import ConfigError, PipelineError
+from warehouse.atomic import atomic_write_bytes
+from warehouse.catalog import CatalogSummary, build_catalog
+from warehouse.lake import Warehouse
+from warehouse.ledger import RunLedger, RunRecord
+from warehouse.lock import WarehouseLock
+
+log = logging.getLogger(__name__)
+
+ENV_WAREHOUSE = "AWH_WAREHOUSE"
+DEFAULT_ROOT = Path("warehouse")
+
+
+class SourceTreeError(PipelineError):
+    def __init__(self, root: Path) -> None:
+        super().__init__(
+            f"{str(root)!r} is a Python package, not a warehouse; "
+            "pass --warehouse DIR (or set AWH_WAREHOUSE) to choose where the warehouse lives"
+        )
+
+
+def resolve_root(option: Path | str | None) -> Path:
+    """The warehouse root: ``--warehouse``, else ``$AWH_WAREHOUSE``, else ``./warehouse``."""
+    if option:
+        root = Path(option)
+    elif os.environ.get(ENV_WAREHOUSE):
+        root = Path(os.environ[ENV_WAREHOUSE])
+    else:
+        root = DEFAULT_ROOT
+    root = root.expanduser().absolute()
+    # In a checkout of this project ./warehouse is the source package of the same name.
+    if (root / "__init__.py").exists() and not (root / "awh.toml").exists():
+        raise SourceTreeError(root)
+    return root
+
+
+@dataclass(frozen=True)
+class InitResult:
+    warehouse: Warehouse
+    created: bool
+    catalog: CatalogSummary | None
+
+
+def init_warehouse(root: Path, config: Config) -> InitResult:
+    """Create a warehouse at ``root`` that remembers ``config``.
+
+    Initialising an existing warehouse with the same configuration changes nothing; with a
+    different one it is an error that lists what differs.
+    """
+    warehouse = Warehouse(root)
+    if warehouse.exists():
+        stored = load_config(warehouse.config_path)
+        changes = changed_parameters(stored, config)
+        if changes:
+            listed = ", ".join(f"{key} {old!r} -> {new!r}" for key, old, new in changes[:5])
+            more = f" and {len(changes) - 5} more" if len(changes) > 5 else ""
+            raise ConfigError(
+                str(warehouse.config_path),
+                f"this warehouse was built with other parameters ({listed}{more}); "
+                "create a new warehouse with --warehouse DIR",
+            )
+        return InitResult(warehouse, created=False, catalog=None)
+    if root.exists() and not root.is_dir():
+        raise PipelineError(f"{str(root)!r} exists and is not a directory; choose another path")
+    with WarehouseLock(warehouse.lock_path, command="awh init"):
+        warehouse.create_directories()
+        atomic_write_bytes(warehouse.config_path, to_toml(config).encode("utf-8"))
+        catalog = build_catalog(warehouse)
+    return InitResult(warehouse, created=True, catalog=catalog)
+
+
+def open_warehouse(root: Path) -> tuple[Warehouse, Config]:
+    """An existing warehouse and the configuration it was built with."""
+    warehouse = Warehouse(root).require()
+    return warehouse, load_config(warehouse.config_path)
+
+
+@dataclass
+class StageRun:
+    """A stage running under the warehouse lock; it adds its output row counts as it writes."""
+
+    warehouse: Warehouse
+    record: RunRecord
+    output_rows: dict[str, int] = field(default_factory=dict)
+
+    def wrote(self, table: str, rows: int) -> None:
+        self.output_rows[table] = self.output_rows.get(table, 0) + rows
+
+
+@contextlib.contextmanager
+def stage_run(
+    warehouse: Warehouse,
+    stage: str,
+    partition_date: dt.date | None = None,
+    input_fingerprint: str | None = None,
+    refresh_catalog: bool = True,
+) -> Iterator[StageRun]:
+    """Hold the lock, repair any interrupted swap, and keep a ledger record of one stage.
+
+    On success the catalog is rebuilt (DESIGN §3: at the end of each run). On failure the
+    record says why, and the error goes on to the caller.
+    """
+    ledger = RunLedger(warehouse.runs_dir)
+    with WarehouseLock(warehouse.lock_path):
+        for repaired in warehouse.staging.recover():
+            log.warning("finished an interrupted partition swap at %s", repaired)
+        run = StageRun(warehouse, ledger.start(stage, partition_date, input_fingerprint))
+        try:
+            yield run
+            if refresh_catalog:
+                build_catalog(warehouse)
+        except BaseException as err:
+            reason = str(err) or type(err).__name__
+            ledger.finish(run.record, run.output_rows, error=reason.splitlines()[0])
+            raise
+        ledger.finish(run.record, run.output_rows)

@@ -1,0 +1,1 @@
+"""Reproducible HTML reports and figures, rendered from SQL over the catalog."""

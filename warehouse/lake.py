@@ -1,0 +1,254 @@
+"""The warehouse on disk: its layout, and reading and writing partitions of the lake (DESIGN §3).
+
+```
+<root>/
+  awh.toml                                   the configuration the warehouse was built with
+  lake/<table>/date=YYYY-MM-DD/<part>.parquet
+  models/<model>/date=YYYY-MM-DD/state.*
+  reports/
+  catalog.duckdb                             views only; rebuilt by `awh catalog`
+  runs/<run_id>.parquet                      the run ledger
+  inbox/                                     where the nightly run looks for new logs
+  .staging/                                  partitions being built (never read)
+  .lock                                      the single-writer lock
+```
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from dataclasses import dataclass
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from warehouse.atomic import StagingArea, atomic_write_with
+from warehouse.errors import WarehouseError
+from warehouse.tables import PARTITION_COLUMN, TableSpec, table_spec
+
+CONFIG_FILE = "awh.toml"
+PARTITION_FILE = "part-0.parquet"
+_PARQUET_OPTIONS = {"compression": "zstd", "write_statistics": True}
+
+
+class NotAWarehouseError(WarehouseError):
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        super().__init__(
+            f"{str(root)!r} is not a warehouse (no {CONFIG_FILE}); "
+            f"create one with `awh init --warehouse {root}` or pass --warehouse DIR"
+        )
+
+
+class SchemaMismatchError(WarehouseError):
+    def __init__(self, table: str, problem: str) -> None:
+        self.table = table
+        self.problem = problem
+        super().__init__(f"cannot write table {table!r}: {problem}")
+
+
+class BadPartitionError(WarehouseError):
+    def __init__(self, value: object) -> None:
+        super().__init__(f"bad partition date {value!r}; write it as YYYY-MM-DD")
+
+
+def partition_name(date: dt.date) -> str:
+    """Directory name of a date partition, ``date=YYYY-MM-DD``."""
+    return f"{PARTITION_COLUMN}={date.isoformat()}"
+
+
+def parse_partition_name(name: str) -> dt.date | None:
+    """The date of a partition directory name, or None if it is not one."""
+    prefix = f"{PARTITION_COLUMN}="
+    if not name.startswith(prefix):
+        return None
+    try:
+        return dt.date.fromisoformat(name[len(prefix) :])
+    except ValueError:
+        return None
+
+
+def as_date(value: dt.date | str) -> dt.date:
+    """Accept a date or an ISO ``YYYY-MM-DD`` string."""
+    if isinstance(value, dt.datetime):
+        raise BadPartitionError(value)
+    if isinstance(value, dt.date):
+        return value
+    try:
+        return dt.date.fromisoformat(value)
+    except (TypeError, ValueError):
+        raise BadPartitionError(value) from None
+
+
+@dataclass(frozen=True)
+class PartitionInfo:
+    """What ``awh status`` shows of one partition."""
+
+    table: str
+    date: dt.date
+    files: int
+    rows: int
+    bytes: int
+
+
+class Warehouse:
+    """A warehouse root and its layout. Creating the object touches nothing on disk."""
+
+    def __init__(self, root: Path | str) -> None:
+        self.root = Path(root).absolute()
+
+    # Layout -------------------------------------------------------------------------------
+
+    @property
+    def config_path(self) -> Path:
+        return self.root / CONFIG_FILE
+
+    @property
+    def lake_dir(self) -> Path:
+        return self.root / "lake"
+
+    @property
+    def models_dir(self) -> Path:
+        return self.root / "models"
+
+    @property
+    def reports_dir(self) -> Path:
+        return self.root / "reports"
+
+    @property
+    def runs_dir(self) -> Path:
+        return self.root / "runs"
+
+    @property
+    def inbox_dir(self) -> Path:
+        return self.root / "inbox"
+
+    @property
+    def catalog_path(self) -> Path:
+        return self.root / "catalog.duckdb"
+
+    @property
+    def lock_path(self) -> Path:
+        return self.root / ".lock"
+
+    @property
+    def staging(self) -> StagingArea:
+        return StagingArea(self.root / ".staging")
+
+    def exists(self) -> bool:
+        return self.config_path.is_file()
+
+    def require(self) -> Warehouse:
+        """Return self if the warehouse exists, else raise :class:`NotAWarehouseError`."""
+        if not self.exists():
+            raise NotAWarehouseError(self.root)
+        return self
+
+    def create_directories(self) -> None:
+        for path in (self.lake_dir, self.models_dir, self.reports_dir, self.runs_dir,
+                     self.inbox_dir):
+            path.mkdir(parents=True, exist_ok=True)
+
+    def table_dir(self, table: str) -> Path:
+        return self.lake_dir / table_spec(table).name
+
+    def partition_dir(self, table: str, date: dt.date | str) -> Path:
+        return self.table_dir(table) / partition_name(as_date(date))
+
+    def table_glob(self, table: str) -> str:
+        """Glob of every data file of a table, for ``read_parquet``."""
+        return str(self.table_dir(table) / f"{PARTITION_COLUMN}=*" / "*.parquet")
+
+    # Reading ------------------------------------------------------------------------------
+
+    def partitions(self, table: str) -> list[dt.date]:
+        """Dates of the table's partitions that hold at least one data file, sorted."""
+        directory = self.table_dir(table)
+        if not directory.is_dir():
+            return []
+        dates = []
+        for child in directory.iterdir():
+            date = parse_partition_name(child.name)
+            if date is not None and any(child.glob("*.parquet")):
+                dates.append(date)
+        return sorted(dates)
+
+    def partition_files(self, table: str, date: dt.date | str) -> list[Path]:
+        directory = self.partition_dir(table, date)
+        if not directory.is_dir():
+            return []
+        return sorted(p for p in directory.glob("*.parquet") if not p.name.startswith("."))
+
+    def read_partition(self, table: str, date: dt.date | str) -> pa.Table:
+        """All rows of one partition (every source file), in the table's schema.
+
+        An absent partition reads as an empty table.
+        """
+        spec = table_spec(table)
+        files = self.partition_files(table, date)
+        if not files:
+            return spec.schema.empty_table()
+        parts = [pq.read_table(path, schema=spec.schema) for path in files]
+        return pa.concat_tables(parts)
+
+    def describe(self, table: str) -> list[PartitionInfo]:
+        """Files, rows and bytes of each partition, from the Parquet footers (no data read)."""
+        infos = []
+        for date in self.partitions(table):
+            files = self.partition_files(table, date)
+            rows = sum(pq.ParquetFile(path).metadata.num_rows for path in files)
+            size = sum(path.stat().st_size for path in files)
+            infos.append(PartitionInfo(table, date, len(files), rows, size))
+        return infos
+
+    # Writing (callers hold the warehouse lock) -------------------------------------------
+
+    def write_partition(self, table: str, date: dt.date | str, data: pa.Table) -> Path:
+        """Replace partition ``date`` of a per-partition table with ``data``, atomically.
+
+        Readers see the old partition until the new one is complete, then the new one.
+        """
+        spec = table_spec(table)
+        if spec.per_source:
+            raise SchemaMismatchError(table, "it keeps one file per source; use write_source")
+        conformed = conform(spec, data)
+        target = self.partition_dir(table, date)
+        staged = self.staging.new_directory(f"{table}.{partition_name(as_date(date))}")
+        pq.write_table(conformed, staged / PARTITION_FILE, **_PARQUET_OPTIONS)
+        self.staging.install(staged, target)
+        return target / PARTITION_FILE
+
+    def write_source(
+        self, table: str, date: dt.date | str, file_id: str, data: pa.Table
+    ) -> Path:
+        """Write (or replace) one source's file in a partition of a per-source table."""
+        spec = table_spec(table)
+        if not spec.per_source:
+            raise SchemaMismatchError(table, "it keeps one file per partition; use write_partition")
+        conformed = conform(spec, data)
+        path = self.partition_dir(table, date) / f"{file_id}.parquet"
+        atomic_write_with(path, lambda tmp: pq.write_table(conformed, tmp, **_PARQUET_OPTIONS))
+        return path
+
+    def remove_source(self, file_id: str) -> int:
+        """Delete every file of source ``file_id`` from every per-source table; return the count."""
+        removed = 0
+        for path in self.lake_dir.glob(f"*/{PARTITION_COLUMN}=*/{file_id}.parquet"):
+            path.unlink()
+            removed += 1
+        return removed
+
+
+def conform(spec: TableSpec, data: pa.Table) -> pa.Table:
+    """Select and cast ``data``'s columns to the table's schema, or say what does not fit."""
+    missing = [name for name in spec.schema.names if name not in data.column_names]
+    if missing:
+        raise SchemaMismatchError(spec.name, f"missing columns {missing}")
+    extra = [name for name in data.column_names if name not in spec.schema.names]
+    if extra:
+        raise SchemaMismatchError(spec.name, f"unknown columns {extra}")
+    try:
+        return data.select(spec.schema.names).cast(spec.schema)
+    except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as err:
+        raise SchemaMismatchError(spec.name, str(err).splitlines()[0]) from err
