@@ -1,1 +1,1 @@
-"""Robot deployment simulator: writes realistic robot logs (MCAP, rosbag, Leeds folders) with ground truth."""
+"""Robot deployment simulator: realistic robot logs (MCAP, rosbag, Leeds) with ground truth."""

@@ -1,1 +1,1 @@
-"""Pure functions over arrays: poses, key objects, QSRs, intervals, interval graphs, codewords, documents."""
+"""Pure functions over arrays: poses, key objects, QSRs, intervals, graphs, codewords, documents."""
