@@ -60,6 +60,8 @@ def cli(ctx: click.Context, warehouse: str | None, debug: bool, verbose: bool) -
     """activity-warehouse: robot logs in, human activities out, queryable in SQL."""
     level = logging.DEBUG if debug else logging.INFO if verbose else logging.WARNING
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", force=True)
+    # Progress lines are the plain-text progress bar: always on (DESIGN §13).
+    logging.getLogger("awh.progress").setLevel(logging.DEBUG if debug else logging.INFO)
     ctx.obj = CliState(warehouse, debug)
 
 
@@ -122,6 +124,37 @@ def catalog(state: CliState) -> None:
         summary = build_catalog(warehouse)
     click.echo(f"catalog {summary.path}: views over the lake for {len(summary.views)} tables, "
                f"empty tables for {len(summary.empty_tables)} without data yet")
+
+
+@cli.command()
+@click.argument("paths", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--workers", "-j", type=click.IntRange(min=0), default=0,
+              help="Worker processes (default: ingest.workers, 0 = one per core).")
+@click.option("--force", is_flag=True, help="Read sources again even if already ingested.")
+@pass_state
+def ingest(state: CliState, paths: tuple[Path, ...], workers: int, force: bool) -> None:
+    """Ingest robot logs (MCAP, ROS 1 bags, rosbag2 folders, Leeds folders) under PATHS."""
+    from pipeline.errors import PipelineError
+    from pipeline.ingest import run_ingest
+    from pipeline.workspace import open_warehouse, stage_run
+
+    warehouse, config_ = open_warehouse(state.root)
+    with stage_run(warehouse, "ingest") as run:
+        summary = run_ingest(run, config_, list(paths), workers=workers, force=force)
+    for outcome in summary.outcomes:
+        if outcome.status != "ok":
+            click.echo(f"  {outcome.status:<8} {outcome.path}: {outcome.error}")
+    counts = ", ".join(f"{summary.count(s)} {s}" for s in ("ok", "partial", "failed", "skipped")
+                       if summary.count(s))
+    messages = sum(o.messages for o in summary.outcomes)
+    click.echo(f"ingested {len(summary.outcomes)} sources ({counts or 'none'}): {messages:,} "
+               f"messages in {summary.seconds:.1f} s")
+    for table, rows in sorted(summary.rows.items()):
+        click.echo(f"  {table:<16} {rows:>12,} rows")
+    failed = summary.count("failed")
+    if failed:
+        raise PipelineError(f"{failed} of {len(summary.outcomes)} sources failed (listed above); "
+                            "the others were ingested; fix or remove those and run again")
 
 
 @cli.group()

@@ -95,6 +95,8 @@ class StageRun:
     warehouse: Warehouse
     record: RunRecord
     output_rows: dict[str, int] = field(default_factory=dict)
+    input_fingerprint: str | None = None
+    """Set by a stage that learns its inputs' fingerprint only after it starts."""
 
     def wrote(self, table: str, rows: int) -> None:
         self.output_rows[table] = self.output_rows.get(table, 0) + rows
@@ -124,6 +126,7 @@ def stage_run(
                 build_catalog(warehouse)
         except BaseException as err:
             reason = str(err) or type(err).__name__
-            ledger.finish(run.record, run.output_rows, error=reason.splitlines()[0])
+            ledger.finish(run.record, run.output_rows, error=reason.splitlines()[0],
+                          input_fingerprint=run.input_fingerprint)
             raise
-        ledger.finish(run.record, run.output_rows)
+        ledger.finish(run.record, run.output_rows, input_fingerprint=run.input_fingerprint)

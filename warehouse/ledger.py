@@ -146,10 +146,12 @@ class RunLedger:
         record: RunRecord,
         output_rows: dict[str, int] | None = None,
         error: str | None = None,
+        input_fingerprint: str | None = None,
     ) -> RunRecord:
         """Close a run: ``ok`` without an error, ``failed`` with one."""
         done = replace(
             record,
+            input_fingerprint=input_fingerprint or record.input_fingerprint,
             status="failed" if error else "ok",
             finished_ns=time.time_ns(),
             output_rows=dict(output_rows or {}),

@@ -1,0 +1,295 @@
+"""One source in, its bronze tables out: ``read_source`` (DESIGN §6).
+
+Messages are read first and grouped by connection; each connection's role and decoder are then
+chosen once. Skeletons take the fast path of :mod:`ingest.skeleton_decoder`, with the generic
+decoder for the messages it cannot place and ``dead_letters`` for those neither can decode.
+Every table comes back with a ``date`` column (the local date of the row's log time in the
+configured time zone) that the caller partitions by.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+from collections import defaultdict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from ingest import convert
+from ingest.decode import Decoders, NoDefinitionError
+from ingest.errors import DamagedSourceError, NotALogError
+from ingest.mcap_reader import McapReader
+from ingest.reader import Connection, LogReader
+from ingest.roles import SKELETON_TYPES, Role, role_of
+from ingest.skeleton_decoder import decode_skeletons
+from ingest.sources import Source, SourceFormat, file_id_of
+from warehouse.tables import TABLES
+
+ROLE_TABLE = {
+    Role.SKELETON: "skeleton_joints",
+    Role.TF: "tf",
+    Role.ROBOT_POSE: "robot_poses",
+    Role.JOINT_STATES: "joint_states",
+    Role.IMAGE: "images",
+}
+_ROW_CONVERTERS: dict[Role, Callable] = {
+    Role.TF: convert.tf_rows,
+    Role.ROBOT_POSE: convert.robot_pose_rows,
+    Role.JOINT_STATES: convert.joint_state_rows,
+    Role.IMAGE: convert.image_rows,
+}
+
+
+@dataclass(frozen=True)
+class IngestOptions:
+    """How sources are read: the topic-role overrides and the partitioning time zone."""
+
+    topic_roles: dict[str, str] = field(default_factory=dict)
+    time_zone: str = "UTC"
+
+
+@dataclass
+class TopicCount:
+    topic: str
+    msgtype: str
+    role: str | None
+    messages: int = 0
+    dead_letters: int = 0
+
+
+@dataclass
+class SourceResult:
+    """What one source gave: its bronze tables (each with a ``date`` column) and its ledger row."""
+
+    source: Source
+    sha256: str
+    file_id: str
+    size: int
+    format: str
+    profile: str = ""
+    status: str = "ok"
+    error: str | None = None
+    topics: dict[str, TopicCount] = field(default_factory=dict)
+    first_time_ns: int | None = None
+    last_time_ns: int | None = None
+    tables: dict[str, pa.Table] = field(default_factory=dict)
+
+    @property
+    def messages(self) -> int:
+        return sum(t.messages for t in self.topics.values())
+
+
+def local_dates(log_time_ns: np.ndarray, time_zone: str) -> pa.Array:
+    """The local calendar date (date32) of each time, nanoseconds since the epoch."""
+    stamps = pa.array(np.asarray(log_time_ns, np.int64)).cast(pa.timestamp("ns", tz="UTC"))
+    if time_zone != "UTC":
+        stamps = stamps.cast(pa.timestamp("ns", tz=time_zone))
+    return pc.local_timestamp(stamps).cast(pa.date32())
+
+
+def _reader(source: Source) -> LogReader:
+    from ingest.rosbag_reader import RosbagReader
+
+    if source.format is SourceFormat.MCAP:
+        return McapReader(source.path)
+    if source.format in (SourceFormat.ROSBAG1, SourceFormat.ROSBAG2):
+        return RosbagReader(source.path, ros1=source.format is SourceFormat.ROSBAG1)
+    raise NotALogError(source.path, source.reason or f"no reader for {source.format}")
+
+
+def read_source(source: Source, options: IngestOptions, sha256: str | None = None) -> SourceResult:
+    """Read one source into bronze tables. Never raises for bad content: the status says.
+
+    Parameters
+    ----------
+    source : Source
+    options : IngestOptions
+    sha256 : str, optional
+        The content hash when the caller already computed it.
+    """
+    digest = sha256 or source.sha256()
+    result = SourceResult(source, digest, file_id_of(digest), source.size(), source.format.value)
+    if source.format is SourceFormat.LEEDS:
+        from ingest.leeds import read_leeds
+
+        return read_leeds(result, options)
+    try:
+        reader = _reader(source)
+        result.format = reader.format
+        grouped: dict[Connection, tuple[list[int], list[bytes]]] = defaultdict(
+            lambda: ([], []))
+        try:
+            for message in reader.messages():
+                times, payloads = grouped[message.connection]
+                times.append(message.log_time_ns)
+                payloads.append(message.data)
+        except DamagedSourceError as err:
+            result.status, result.error = "partial", err.reason
+        result.profile = reader.profile
+        warnings = reader.warnings()
+        if warnings and result.status == "ok":
+            result.status, result.error = "partial", "; ".join(warnings[:3])
+    except NotALogError as err:
+        result.status, result.error = "failed", err.reason
+        return finish(result, {}, [], options)
+    rows: dict[str, list] = defaultdict(list)
+    letters: list[dict] = []
+    decoders = Decoders()
+    for connection, (times, payloads) in grouped.items():
+        _decode_connection(result, connection, times, payloads, decoders, options, rows, letters)
+    return finish(result, rows, letters, options)
+
+
+def _count(result: SourceResult, connection: Connection, role: Role | None) -> TopicCount:
+    key = f"{connection.topic}\0{connection.msgtype}"
+    if key not in result.topics:
+        result.topics[key] = TopicCount(connection.topic, connection.msgtype,
+                                        role.value if role else None)
+    return result.topics[key]
+
+
+def _decode_connection(result: SourceResult, connection: Connection, times: list[int],
+                       payloads: list[bytes], decoders: Decoders, options: IngestOptions,
+                       rows: dict[str, list], letters: list[dict]) -> None:
+    role = role_of(connection.topic, connection.msgtype, options.topic_roles)
+    counts = _count(result, connection, role)
+    counts.messages += len(times)
+    if times:
+        first, last = min(times), max(times)
+        result.first_time_ns = first if result.first_time_ns is None else min(
+            result.first_time_ns, first)
+        result.last_time_ns = last if result.last_time_ns is None else max(
+            result.last_time_ns, last)
+    if role is None:
+        return  # an unknown type: counted, not read
+
+    def dead(index: list[int] | np.ndarray, error: str) -> None:
+        counts.dead_letters += len(index)
+        letters.extend({"file_id": result.file_id, "topic": connection.topic,
+                        "log_time_ns": times[i], "msgtype": connection.msgtype,
+                        "error": error} for i in index)
+
+    pending = list(range(len(times)))
+    if role is Role.SKELETON and connection.msgtype in SKELETON_TYPES and \
+            connection.encoding in ("cdr", "ros1"):
+        fast = decode_skeletons(payloads, ros1=connection.encoding == "ros1")
+        rows["_skeleton_fast"].append((connection, np.asarray(times, np.int64), fast))
+        pending = fast.failed.tolist()
+    if not pending:
+        return
+    try:
+        decoder = decoders.for_connection(connection)
+    except NoDefinitionError as err:
+        dead(pending, str(err))
+        return
+    decoded = []
+    for i in pending:
+        try:
+            decoded.append((times[i], decoder(payloads[i])))
+        except Exception as err:  # any decoder failure is a dead letter
+            dead([i], f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}")
+    if role is Role.SKELETON:
+        rows["skeleton_joints"].extend(convert.skeleton_rows(result.file_id, connection, decoded))
+    elif role is Role.POINT_CLOUD:
+        first = len(rows["point_clouds"])
+        headers, tables, failures = convert.point_cloud_tables(result.file_id, connection,
+                                                               decoded, first)
+        rows["point_clouds"].extend(headers)
+        rows["_cloud_points"].extend(tables)
+        for log_time_ns, error in failures:
+            counts.dead_letters += 1
+            letters.append({"file_id": result.file_id, "topic": connection.topic,
+                            "log_time_ns": log_time_ns, "msgtype": connection.msgtype,
+                            "error": error})
+    else:
+        rows[ROLE_TABLE[role]].extend(_ROW_CONVERTERS[role](result.file_id, connection, decoded))
+
+
+def _skeleton_table(file_id: str, parts: list) -> pa.Table:
+    tables = []
+    for connection, times, fast in parts:
+        n = len(fast.message_index)
+        x, y, z = fast.xyz[:, 0], fast.xyz[:, 1], fast.xyz[:, 2]
+        tables.append(pa.table({
+            "file_id": pa.array(np.full(n, file_id, object), pa.string()),
+            "topic": pa.array(np.full(n, connection.topic, object), pa.string()),
+            "log_time_ns": times[fast.message_index], "stamp_ns": fast.stamp_ns,
+            "uuid": fast.uuid, "user_id": fast.user_id, "frame_id": fast.frame_id,
+            "joint": fast.joint, "x": x, "y": y, "z": z, "confidence": fast.confidence,
+        }))
+    return pa.concat_tables(tables)
+
+
+def _mask_missing_joints(table: pa.Table) -> pa.Table:
+    """Joints with confidence 0 or non-finite coordinates become NULL, not zeros (DESIGN §7)."""
+    x, y, z = (table.column(k).to_numpy() for k in "xyz")
+    confidence = table.column("confidence").to_numpy(zero_copy_only=False).astype(np.float64)
+    missing = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(z)) | ~(confidence > 0)
+    for name, values in (("x", x), ("y", y), ("z", z)):
+        table = table.set_column(table.schema.get_field_index(name), name,
+                                 pa.array(values, pa.float64(), mask=missing))
+    conf = pa.array(confidence.astype(np.float32), pa.float32(), mask=~np.isfinite(confidence))
+    return table.set_column(table.schema.get_field_index("confidence"), "confidence", conf)
+
+
+def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
+           options: IngestOptions, dated: dict[str, pa.Table] | None = None) -> SourceResult:
+    """Turn collected rows into tables with their ``date`` column, and the raw_files row.
+
+    ``dated`` holds tables that already carry their ``date`` (a Leeds folder's annotations).
+    """
+    tables: dict[str, pa.Table] = {}
+    skeleton_parts = [pa.Table.from_pylist(rows["skeleton_joints"],
+                                           schema=TABLES["skeleton_joints"].schema)] \
+        if rows.get("skeleton_joints") else []
+    if rows.get("_skeleton_fast"):
+        skeleton_parts.insert(0, _skeleton_table(result.file_id, rows["_skeleton_fast"]))
+    if skeleton_parts:
+        joined = pa.concat_tables([t.cast(TABLES["skeleton_joints"].schema)
+                                   for t in skeleton_parts])
+        tables["skeleton_joints"] = _mask_missing_joints(joined)
+    for name in ("tf", "robot_poses", "joint_states", "images", "point_clouds"):
+        if rows.get(name):
+            tables[name] = pa.Table.from_pylist(rows[name], schema=TABLES[name].schema)
+    if rows.get("_cloud_points"):
+        points = pa.concat_tables(rows["_cloud_points"])
+        tables["cloud_points"] = points
+    if letters:
+        tables["dead_letters"] = pa.Table.from_pylist(letters, schema=TABLES["dead_letters"].schema)
+    for name, table in list(tables.items()):
+        times_column = "_log_time_ns" if name == "cloud_points" else "log_time_ns"
+        dates = local_dates(table.column(times_column).to_numpy(), options.time_zone)
+        if name == "cloud_points":
+            table = table.drop_columns(["_log_time_ns"])
+        tables[name] = table.append_column("date", dates)
+    tables.update(dated or {})
+    tables["raw_files"] = raw_files_row(result, options)
+    result.tables = tables
+    return result
+
+
+def raw_files_row(result: SourceResult, options: IngestOptions) -> pa.Table:
+    """The source's row of ``raw_files``, dated by its first message (else by today)."""
+    from warehouse.ledger import code_version
+
+    topic_counts = [vars(t) for t in sorted(result.topics.values(),
+                                            key=lambda t: (t.topic, t.msgtype))]
+    now = dt.datetime.now(dt.UTC)
+    first = result.first_time_ns
+    row = {
+        "file_id": result.file_id, "path": str(result.source.path), "size": result.size,
+        "sha256": result.sha256, "format": result.format, "profile": result.profile,
+        "topic_counts": topic_counts, "first_time_ns": first,
+        "last_time_ns": result.last_time_ns,
+        "first_time": None if first is None else first // 1000,
+        "last_time": None if result.last_time_ns is None else result.last_time_ns // 1000,
+        "status": result.status, "error": result.error,
+        "ingested_at": int(now.timestamp() * 1e6), "code_version": code_version(),
+    }
+    table = pa.Table.from_pylist([row], schema=TABLES["raw_files"].schema)
+    when = np.array([first if first is not None else math.floor(now.timestamp()) * 10**9])
+    return table.append_column("date", local_dates(when, options.time_zone))

@@ -1,0 +1,432 @@
+"""Skeleton messages decoded straight from their serialised bytes into columns, with numpy.
+
+The generic decoders of rosbags and mcap_ros2 build one Python object per message and per joint,
+which costs far more than reading the file. A skeleton message's layout is fixed up to the
+lengths of its strings, so all messages of a channel can be decoded together: their bytes are
+concatenated into one buffer, and every field is gathered for all messages at once with fancy
+indexing, one field at a time. The only loop runs over the joints of a message (15), not over
+messages.
+
+Both serialisations are handled: ROS 2 CDR (little-endian, XCDR1: every primitive aligned to its
+size, relative to the end of the 4-byte encapsulation header; strings carry a trailing NUL) and
+ROS 1 (no alignment, a ``seq`` field in the header, strings without NUL). A message whose layout
+does not check out (a size that disagrees with its bytes, big-endian CDR, a joint count that
+differs from the rest) is reported back so the caller can decode it with the generic decoder.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pyarrow as pa
+
+_CDR_LE = (0, 1)  # encapsulation header bytes 0-1 of little-endian plain CDR
+_MAX_STRING = 1 << 16
+_LAYOUTS_PER_LENGTH = 8
+
+
+@dataclass(frozen=True)
+class SkeletonColumns:
+    """Decoded skeleton messages, one row per joint per message.
+
+    Attributes
+    ----------
+    message_index : ndarray of int64, shape (n_rows,)
+        Which input message each row comes from.
+    stamp_ns : ndarray of int64, shape (n_rows,)
+        Header stamp, nanoseconds since the epoch.
+    frame_id, uuid, joint : pyarrow.StringArray, length n_rows
+    user_id : ndarray of int32, shape (n_rows,)
+    xyz : ndarray of float64, shape (n_rows, 3)
+        Joint position in the camera frame, metres.
+    confidence : ndarray of float32, shape (n_rows,)
+    failed : ndarray of int64
+        Indices of input messages that could not be decoded here.
+    """
+
+    message_index: np.ndarray
+    stamp_ns: np.ndarray
+    frame_id: pa.Array
+    uuid: pa.Array
+    user_id: np.ndarray
+    joint: pa.Array
+    xyz: np.ndarray
+    confidence: np.ndarray
+    failed: np.ndarray
+
+
+class _Buffer:
+    """Concatenated messages and a cursor per message, advanced field by field."""
+
+    def __init__(self, messages: list[bytes], ros1: bool) -> None:
+        lengths = np.fromiter((len(m) for m in messages), np.int64, len(messages))
+        self.data = np.frombuffer(b"".join(messages), np.uint8)
+        self.start = np.zeros(len(messages), np.int64)
+        np.cumsum(lengths[:-1], out=self.start[1:])
+        self.end = self.start + lengths
+        self.ros1 = ros1
+        # CDR aligns relative to the byte after the encapsulation header.
+        self.origin = self.start if ros1 else self.start + 4
+        self.cursor = self.origin.copy()
+        self.ok = np.ones(len(messages), bool)
+
+    def _align(self, size: int) -> None:
+        if not self.ros1:
+            rel = self.cursor - self.origin
+            self.cursor = self.origin + (rel + size - 1) // size * size
+
+    def _gather(self, size: int) -> np.ndarray:
+        """(n, size) bytes at the cursors; cursors that run past their message are flagged."""
+        self.ok &= self.cursor + size <= self.end
+        index = np.where(self.ok, self.cursor, self.start)[:, None] + np.arange(size)
+        index = np.minimum(index, len(self.data) - 1) if len(self.data) else index
+        return self.data[index] if len(self.data) else np.zeros((len(self.cursor), size), np.uint8)
+
+    def scalar(self, dtype: str) -> np.ndarray:
+        size = np.dtype(dtype).itemsize
+        self._align(size)
+        values = self._gather(size).copy().view(dtype)[:, 0]
+        self.cursor = self.cursor + size
+        return values
+
+    def doubles(self, count: int) -> np.ndarray:
+        self._align(8)
+        values = self._gather(8 * count).copy().view("<f8")
+        self.cursor = self.cursor + 8 * count
+        return values
+
+    def string(self) -> tuple[np.ndarray, np.ndarray]:
+        """Start offsets and lengths (without NUL) of a string field in every message."""
+        length = self.scalar("<u4").astype(np.int64)
+        self.ok &= length <= _MAX_STRING
+        if not self.ros1:
+            self.ok &= length >= 1  # CDR strings include their NUL
+        length = np.where(self.ok, length, 0)
+        offsets = self.cursor.copy()
+        self.cursor = self.cursor + length
+        self.ok &= self.cursor <= self.end
+        text_length = length if self.ros1 else np.maximum(length - 1, 0)
+        return offsets, text_length
+
+
+def _string_array(data: np.ndarray, offsets: np.ndarray, lengths: np.ndarray) -> pa.Array:
+    """A pyarrow string array of the given slices of ``data``, built without a Python loop."""
+    total = int(lengths.sum())
+    value_offsets = np.zeros(len(lengths) + 1, np.int64)
+    np.cumsum(lengths, out=value_offsets[1:])
+    if total:
+        position = np.repeat(offsets - value_offsets[:-1], lengths) + np.arange(total)
+        values = data[position]
+    else:
+        values = np.zeros(0, np.uint8)
+    array = pa.LargeStringArray.from_buffers(
+        len(lengths), pa.py_buffer(value_offsets), pa.py_buffer(values.tobytes())
+    )
+    return array.cast(pa.string())
+
+
+def _decode_general(messages: list[bytes], ros1: bool) -> SkeletonColumns:
+    """Decode messages of any string lengths, gathering each field at per-message cursors.
+
+    Parameters
+    ----------
+    messages : list of bytes
+        The serialised messages of one channel, in log order.
+    ros1 : bool
+        True for ROS 1 serialisation, False for ROS 2 CDR.
+
+    Returns
+    -------
+    SkeletonColumns
+        One row per joint of every message that decoded; ``failed`` lists the others.
+    """
+    n = len(messages)
+    buf = _Buffer(messages, ros1)
+    if not ros1:
+        buf.ok &= buf.end - buf.start >= 4
+        first = np.minimum(buf.start, max(len(buf.data) - 2, 0))
+        if len(buf.data):
+            buf.ok &= (buf.data[first] == _CDR_LE[0]) & (buf.data[first + 1] == _CDR_LE[1])
+    else:
+        buf.scalar("<u4")  # header.seq
+    sec = buf.scalar("<i4" if not ros1 else "<u4").astype(np.int64)
+    nsec = buf.scalar("<u4").astype(np.int64)
+    frame_at, frame_len = buf.string()
+    uuid_at, uuid_len = buf.string()
+    user_id = buf.scalar("<i4")
+    n_joints = buf.scalar("<u4").astype(np.int64)
+
+    # The common case: every message has the same number of joints. Messages with another
+    # count go to the generic decoder rather than complicating the gather.
+    if n and buf.ok.any():
+        counts, freq = np.unique(n_joints[buf.ok], return_counts=True)
+        joints_per_message = int(counts[np.argmax(freq)])
+    else:
+        joints_per_message = 0
+    buf.ok &= n_joints == joints_per_message
+
+    name_at = np.zeros((n, joints_per_message), np.int64)
+    name_len = np.zeros((n, joints_per_message), np.int64)
+    xyz = np.zeros((n, joints_per_message, 3))
+    confidence = np.zeros((n, joints_per_message), np.float32)
+    for j in range(joints_per_message):
+        name_at[:, j], name_len[:, j] = buf.string()
+        pose = buf.doubles(7)
+        xyz[:, j] = pose[:, :3]
+        confidence[:, j] = buf.scalar("<f4")
+    # A CDR message may carry up to 3 padding bytes after its last field.
+    slack = buf.end - buf.cursor
+    buf.ok &= (slack >= 0) & (slack <= (0 if ros1 else 7))
+
+    good = np.flatnonzero(buf.ok)
+    failed = np.flatnonzero(~buf.ok)
+    per = joints_per_message
+    rows_of = np.repeat(good, per)
+    stamp_ns = sec * 1_000_000_000 + nsec
+    return SkeletonColumns(
+        message_index=rows_of,
+        stamp_ns=stamp_ns[rows_of],
+        frame_id=_string_array(buf.data, frame_at[rows_of], frame_len[rows_of]),
+        uuid=_string_array(buf.data, uuid_at[rows_of], uuid_len[rows_of]),
+        user_id=user_id[rows_of],
+        joint=_string_array(buf.data, name_at[good].ravel(), name_len[good].ravel()),
+        xyz=xyz[good].reshape(-1, 3),
+        confidence=confidence[good].ravel(),
+        failed=failed,
+    )
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """Byte offsets of every field in messages that share one layout (same string lengths)."""
+
+    length: int
+    stamp: tuple[int, int]  # offsets of sec and nanosec
+    frame_id: tuple[int, int]  # offset and length of the text
+    uuid: tuple[int, int]
+    user_id: int
+    joint_names: tuple[tuple[int, int], ...]
+    joint_xyz: tuple[int, ...]
+    joint_confidence: tuple[int, ...]
+    length_fields: tuple[tuple[int, int], ...]  # (offset, expected uint32 value)
+    cdr: bool  # the first two bytes must then be the little-endian encapsulation
+
+    def dtype(self) -> np.dtype:
+        names, formats, offsets = ["sec", "nanosec", "user_id"], ["<i4", "<u4", "<i4"], []
+        offsets += [self.stamp[0], self.stamp[1], self.user_id]
+        for field, (at, size) in (("frame_id", self.frame_id), ("uuid", self.uuid)):
+            names.append(field)
+            formats.append(f"S{max(size, 1)}")
+            offsets.append(at)
+        for j, ((at, size), xyz, conf) in enumerate(
+            zip(self.joint_names, self.joint_xyz, self.joint_confidence, strict=True)
+        ):
+            names += [f"name{j}", f"xyz{j}", f"conf{j}"]
+            formats += [f"S{max(size, 1)}", ("<f8", (3,)), "<f4"]
+            offsets += [at, xyz, conf]
+        for k, (at, _) in enumerate(self.length_fields):
+            names.append(f"len{k}")
+            formats.append("<u4")
+            offsets.append(at)
+        if self.cdr:
+            names += ["encapsulation0", "encapsulation1"]
+            formats += ["u1", "u1"]
+            offsets += [0, 1]
+        return np.dtype({"names": names, "formats": formats, "offsets": offsets,
+                         "itemsize": self.length})
+
+
+def _layout_of(message: bytes, ros1: bool) -> _Layout | None:
+    """Parse one message's layout, or None if it is not a well-formed skeleton message."""
+    origin = 0 if ros1 else 4
+    pos = origin
+    lengths: list[tuple[int, int]] = []
+
+    def align(size: int) -> None:
+        nonlocal pos
+        if not ros1:
+            pos = origin + (pos - origin + size - 1) // size * size
+
+    def take(size: int, alignment: int | None = None) -> int:
+        nonlocal pos
+        align(alignment or size)
+        at = pos
+        pos += size
+        if pos > len(message):
+            raise ValueError("past the end")
+        return at
+
+    def string() -> tuple[int, int]:
+        nonlocal pos
+        at = take(4)
+        size = int.from_bytes(message[at : at + 4], "little")
+        if size > _MAX_STRING or (not ros1 and size < 1):
+            raise ValueError("bad string length")
+        lengths.append((at, size))
+        text_at = pos
+        pos += size
+        if pos > len(message):
+            raise ValueError("past the end")
+        return text_at, size if ros1 else size - 1
+
+    try:
+        if not ros1 and tuple(message[:2]) != _CDR_LE:
+            return None
+        if ros1:
+            take(4)  # header.seq
+        stamp = (take(4), take(4))
+        frame_id = string()
+        uuid = string()
+        user_id = take(4)
+        count_at = take(4)
+        count = int.from_bytes(message[count_at : count_at + 4], "little")
+        lengths.append((count_at, count))
+        names, xyz, conf = [], [], []
+        for _ in range(count):
+            names.append(string())
+            xyz.append(take(24, alignment=8))
+            take(32, alignment=8)  # the orientation quaternion
+            conf.append(take(4))
+    except ValueError:
+        return None
+    if not 0 <= len(message) - pos <= (0 if ros1 else 7):
+        return None
+    return _Layout(len(message), stamp, frame_id, uuid, user_id, tuple(names), tuple(xyz),
+                   tuple(conf), tuple(lengths), cdr=not ros1)
+
+
+def _fixed_strings(values: np.ndarray, size: int, repeat: int = 1) -> pa.Array:
+    """Strings from a fixed-width bytes array (each exactly ``size`` bytes), repeated."""
+    data = np.repeat(values, repeat) if repeat != 1 else values
+    if size == 0:
+        return pa.array([""] * len(data), pa.string())
+    offsets = np.arange(len(data) + 1, dtype=np.int32) * size
+    return pa.StringArray.from_buffers(len(data), pa.py_buffer(offsets),
+                                       pa.py_buffer(np.ascontiguousarray(data).tobytes()))
+
+
+def _decode_group(messages: list[bytes], index: np.ndarray, layout: _Layout) -> tuple[
+        dict[str, object], np.ndarray]:
+    """Decode messages of one layout; returns columns of those that match it and the misfits."""
+    records = np.frombuffer(b"".join(messages[i] for i in index), dtype=layout.dtype())
+    ok = np.ones(len(records), bool)
+    for k, (_, expected) in enumerate(layout.length_fields):
+        ok &= records[f"len{k}"] == expected
+    if layout.cdr:
+        ok &= (records["encapsulation0"] == _CDR_LE[0]) & (records["encapsulation1"] == _CDR_LE[1])
+    good = records[ok]
+    n_joints = len(layout.joint_names)
+    joint_arrays = [(good[f"name{j}"], size) for j, (_, size) in enumerate(layout.joint_names)]
+    # Row order: message-major, joint-minor.
+    if n_joints:
+        xyz = np.stack([good[f"xyz{j}"] for j in range(n_joints)], axis=1).reshape(-1, 3)
+        confidence = np.stack([good[f"conf{j}"] for j in range(n_joints)], axis=1).ravel()
+    else:
+        xyz, confidence = np.zeros((0, 3)), np.zeros(0, np.float32)
+    joint = _interleave_names(joint_arrays, len(good))
+    stamp = good["sec"].astype(np.int64) * 1_000_000_000 + good["nanosec"].astype(np.int64)
+    columns = {
+        "message_index": np.repeat(index[ok], n_joints),
+        "stamp_ns": np.repeat(stamp, n_joints),
+        "frame_id": _fixed_strings(good["frame_id"], layout.frame_id[1], n_joints),
+        "uuid": _fixed_strings(good["uuid"], layout.uuid[1], n_joints),
+        "user_id": np.repeat(good["user_id"], n_joints),
+        "joint": joint,
+        "xyz": xyz,
+        "confidence": confidence,
+    }
+    return columns, index[~ok]
+
+
+def _interleave_names(slots: list[tuple[np.ndarray, int]], n_messages: int) -> pa.Array:
+    """Joint names in message-major order, through a dictionary so that no bytes are gathered."""
+    if not slots:
+        return pa.array([], pa.string())
+    dictionary: dict[bytes, int] = {}
+    codes = np.empty((n_messages, len(slots)), np.int32)
+    for j, (names, size) in enumerate(slots):
+        first = names[0] if n_messages else b""
+        if n_messages and (names == first).all():
+            codes[:, j] = dictionary.setdefault(bytes(first[:size]), len(dictionary))
+        else:
+            uniques, inverse = np.unique(names, return_inverse=True)
+            lookup = np.array([dictionary.setdefault(bytes(u[:size]), len(dictionary))
+                               for u in uniques], np.int32)
+            codes[:, j] = lookup[inverse]
+    words = pa.array([w.decode("utf-8", "replace") for w in dictionary], pa.string())
+    return pa.DictionaryArray.from_arrays(pa.array(codes.ravel()), words).cast(pa.string())
+
+
+def decode_skeletons(messages: list[bytes], ros1: bool) -> SkeletonColumns:
+    """Decode serialised ``skeleton_tracker`` Skeleton (or skeleton_message) messages.
+
+    Messages are grouped by length; within a group, those that share the first message's
+    layout are read as one numpy record array. The rest go through the per-field gather.
+
+    Parameters
+    ----------
+    messages : list of bytes
+        The serialised messages of one channel, in log order.
+    ros1 : bool
+        True for ROS 1 serialisation, False for ROS 2 CDR.
+
+    Returns
+    -------
+    SkeletonColumns
+        One row per joint of every message that decoded, in message order; ``failed`` lists
+        the indices of the messages that did not.
+    """
+    lengths = np.fromiter((len(m) for m in messages), np.int64, len(messages))
+    parts: list[dict[str, object]] = []
+    leftovers: list[np.ndarray] = []
+    for length in np.unique(lengths):
+        index = np.flatnonzero(lengths == length)
+        # Different string lengths can pad out to the same total: try a few layouts in turn.
+        for _ in range(_LAYOUTS_PER_LENGTH):
+            layout = _layout_of(messages[index[0]], ros1)
+            if layout is None:
+                break
+            columns, index = _decode_group(messages, index, layout)
+            parts.append(columns)
+            if not len(index):
+                break
+        leftovers.append(index)
+    rest = np.sort(np.concatenate(leftovers)) if leftovers else np.zeros(0, np.int64)
+    failed = np.zeros(0, np.int64)
+    if len(rest):
+        general = _decode_general([messages[i] for i in rest], ros1)
+        parts.append({
+            "message_index": rest[general.message_index],
+            "stamp_ns": general.stamp_ns, "frame_id": general.frame_id, "uuid": general.uuid,
+            "user_id": general.user_id, "joint": general.joint, "xyz": general.xyz,
+            "confidence": general.confidence,
+        })
+        failed = rest[general.failed]
+    return _assemble(parts, failed)
+
+
+def _assemble(parts: list[dict[str, object]], failed: np.ndarray) -> SkeletonColumns:
+    if not parts:
+        empty = pa.array([], pa.string())
+        return SkeletonColumns(np.zeros(0, np.int64), np.zeros(0, np.int64), empty, empty,
+                               np.zeros(0, np.int32), empty, np.zeros((0, 3)),
+                               np.zeros(0, np.float32), failed)
+    message_index = np.concatenate([p["message_index"] for p in parts])
+    order = np.argsort(message_index, kind="stable")
+    take = pa.array(order)
+
+    def strings(name: str) -> pa.Array:
+        return pa.concat_arrays([p[name] for p in parts]).take(take)
+
+    return SkeletonColumns(
+        message_index=message_index[order],
+        stamp_ns=np.concatenate([p["stamp_ns"] for p in parts])[order],
+        frame_id=strings("frame_id"),
+        uuid=strings("uuid"),
+        user_id=np.concatenate([p["user_id"] for p in parts])[order].astype(np.int32),
+        joint=strings("joint"),
+        xyz=np.concatenate([p["xyz"] for p in parts])[order],
+        confidence=np.concatenate([p["confidence"] for p in parts])[order].astype(np.float32),
+        failed=failed,
+    )

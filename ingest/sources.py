@@ -1,0 +1,145 @@
+"""Finding sources under the paths a user gives, and telling their format by content and layout.
+
+A *source* is one unit of ingest with its own ``file_id``: an MCAP file, a ROS 1 bag, a rosbag2
+folder (``metadata.yaml`` and its storage files), or one observation folder of the Leeds dataset
+(``<date>_<HH:MM:SS>_<uuid>/`` holding ``skeleton/skl_*.txt``). Anything else found is a source of
+format ``unknown``, recorded as failed with the reason, so nothing a user handed over goes unseen.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass
+from enum import StrEnum
+from pathlib import Path
+
+from ingest.errors import MissingPathError
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+BAG_MAGIC = b"#ROSBAG V2.0\n"
+SQLITE_MAGIC = b"SQLite format 3\x00"
+_HASH_BLOCK = 1 << 20
+# Files that belong to a dataset's layout without being logs themselves.
+_IGNORED_NAMES = frozenset({"labels.txt", "meta.txt", "README", "README.md", ".DS_Store"})
+
+
+class SourceFormat(StrEnum):
+    MCAP = "mcap"
+    ROSBAG1 = "rosbag1"
+    ROSBAG2 = "rosbag2"
+    LEEDS = "leeds"
+    UNKNOWN = "unknown"
+
+
+@dataclass(frozen=True)
+class Source:
+    """One source to ingest.
+
+    Attributes
+    ----------
+    path : Path
+        The file, or the folder for rosbag2 and Leeds sources.
+    format : SourceFormat
+    reason : str
+        Why the format is ``unknown`` (empty otherwise).
+    """
+
+    path: Path
+    format: SourceFormat
+    reason: str = ""
+
+    def files(self) -> list[Path]:
+        """The files whose bytes make up the source, sorted."""
+        if self.path.is_dir():
+            return sorted(p for p in self.path.rglob("*") if p.is_file())
+        return [self.path]
+
+    def size(self) -> int:
+        return sum(p.stat().st_size for p in self.files())
+
+    def sha256(self) -> str:
+        """SHA-256 of the content: a file's bytes, or a folder's relative names and bytes."""
+        digest = hashlib.sha256()
+        single = not self.path.is_dir()
+        for path in self.files():
+            if not single:
+                digest.update(str(path.relative_to(self.path)).encode() + b"\0")
+            with open(path, "rb") as handle:
+                while block := handle.read(_HASH_BLOCK):
+                    digest.update(block)
+        return digest.hexdigest()
+
+
+def file_id_of(sha256: str) -> str:
+    """A source's id: the first 16 hex digits of its SHA-256 (DESIGN §6)."""
+    return sha256[:16]
+
+
+def _magic(path: Path) -> bytes:
+    try:
+        with open(path, "rb") as handle:
+            return handle.read(16)
+    except OSError:
+        return b""
+
+
+def detect_file(path: Path) -> Source:
+    """The format of one file, from its first bytes."""
+    head = _magic(path)
+    if head.startswith(MCAP_MAGIC):
+        return Source(path, SourceFormat.MCAP)
+    if head.startswith(BAG_MAGIC):
+        return Source(path, SourceFormat.ROSBAG1)
+    if not head:
+        return Source(path, SourceFormat.UNKNOWN, "the file is empty or unreadable")
+    if head.startswith(SQLITE_MAGIC):
+        reason = "an SQLite file outside a rosbag2 folder (its metadata.yaml is missing)"
+        return Source(path, SourceFormat.UNKNOWN, reason)
+    return Source(path, SourceFormat.UNKNOWN, "not an MCAP file, ROS bag or rosbag2 folder "
+                  f"(starts with {head[:8]!r})")
+
+
+def is_leeds_observation(folder: Path) -> bool:
+    """A Leeds observation folder: ``skeleton/skl_*.txt`` inside."""
+    skeleton = folder / "skeleton"
+    return skeleton.is_dir() and any(skeleton.glob("skl_*.txt"))
+
+
+def _is_rosbag2_storage(path: Path) -> bool:
+    return path.suffix in (".db3", ".mcap") or _magic(path).startswith(SQLITE_MAGIC)
+
+
+def discover(paths: list[Path]) -> list[Source]:
+    """Every source under ``paths`` (files and folders, recursively), in a stable order."""
+    found: dict[Path, Source] = {}
+    for given in paths:
+        if not given.exists():
+            raise MissingPathError(given)
+        _walk(given.absolute(), found)
+    return [found[p] for p in sorted(found)]
+
+
+def _walk(path: Path, found: dict[Path, Source]) -> None:
+    if path.is_file():
+        if path.name not in _IGNORED_NAMES:
+            found[path] = detect_file(path)
+        return
+    if (path / "metadata.yaml").is_file():
+        found[path] = Source(path, SourceFormat.ROSBAG2)
+        return
+    if is_leeds_observation(path):
+        found[path] = Source(path, SourceFormat.LEEDS)
+        return
+    entries = sorted(os.scandir(path), key=lambda e: e.name)
+    files = [Path(e.path) for e in entries if e.is_file() and e.name not in _IGNORED_NAMES]
+    storage = [f for f in files if _is_rosbag2_storage(f)]
+    # A folder of .db3 files with no metadata.yaml is a damaged rosbag2 folder, not loose logs.
+    if storage and any(f.suffix == ".db3" for f in storage):
+        found[path] = Source(path, SourceFormat.UNKNOWN, "a rosbag2 folder without metadata.yaml; "
+                             "restore it (`ros2 bag reindex`) and ingest again")
+        return
+    for entry in entries:
+        if entry.name.startswith("."):
+            continue
+        _walk(Path(entry.path), found)
