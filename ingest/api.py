@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import datetime as dt
 import math
+import zoneinfo
 from collections import defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -85,10 +86,20 @@ class SourceResult:
 
 def local_dates(log_time_ns: np.ndarray, time_zone: str) -> pa.Array:
     """The local calendar date (date32) of each time, nanoseconds since the epoch."""
-    stamps = pa.array(np.asarray(log_time_ns, np.int64)).cast(pa.timestamp("ns", tz="UTC"))
-    if time_zone != "UTC":
-        stamps = stamps.cast(pa.timestamp("ns", tz=time_zone))
-    return pc.local_timestamp(stamps).cast(pa.date32())
+    ns = np.asarray(log_time_ns, np.int64)
+    offset_ns = 0
+    if time_zone != "UTC" and len(ns):
+        zone = zoneinfo.ZoneInfo(time_zone)
+        first, last = (dt.datetime.fromtimestamp(int(t) // 10**9, zone) for t in (ns.min(),
+                                                                              ns.max()))
+        if first.utcoffset() != last.utcoffset():
+            # A clock change inside the span: let Arrow apply the zone rules per row.
+            stamps = pa.array(ns).cast(pa.timestamp("ns", tz="UTC"))
+            return pc.local_timestamp(stamps.cast(pa.timestamp("ns", tz=time_zone))).cast(
+                pa.date32())
+        offset_ns = int(first.utcoffset().total_seconds()) * 10**9
+    days = np.floor_divide(ns + offset_ns, 86_400 * 10**9).astype(np.int32)
+    return pa.array(days, pa.date32())
 
 
 def _reader(source: Source) -> LogReader:
@@ -123,10 +134,10 @@ def read_source(source: Source, options: IngestOptions, sha256: str | None = Non
         grouped: dict[Connection, tuple[list[int], list[bytes]]] = defaultdict(
             lambda: ([], []))
         try:
-            for message in reader.messages():
-                times, payloads = grouped[message.connection]
-                times.append(message.log_time_ns)
-                payloads.append(message.data)
+            for batch in reader.batches():
+                times, payloads = grouped[batch.connection]
+                times.extend(batch.log_times)
+                payloads.extend(batch.payloads)
         except DamagedSourceError as err:
             result.status, result.error = "partial", err.reason
         result.profile = reader.profile
@@ -209,14 +220,19 @@ def _decode_connection(result: SourceResult, connection: Connection, times: list
         rows[ROLE_TABLE[role]].extend(_ROW_CONVERTERS[role](result.file_id, connection, decoded))
 
 
+def _repeated(text: str, n: int) -> pa.Array:
+    """``text`` n times, as a dictionary array: no n Python strings are made."""
+    return pa.DictionaryArray.from_arrays(pa.array(np.zeros(n, np.int32)), pa.array([text]))
+
+
 def _skeleton_table(file_id: str, parts: list) -> pa.Table:
     tables = []
     for connection, times, fast in parts:
         n = len(fast.message_index)
         x, y, z = fast.xyz[:, 0], fast.xyz[:, 1], fast.xyz[:, 2]
         tables.append(pa.table({
-            "file_id": pa.array(np.full(n, file_id, object), pa.string()),
-            "topic": pa.array(np.full(n, connection.topic, object), pa.string()),
+            "file_id": _repeated(file_id, n),
+            "topic": _repeated(connection.topic, n),
             "log_time_ns": times[fast.message_index], "stamp_ns": fast.stamp_ns,
             "uuid": fast.uuid, "user_id": fast.user_id, "frame_id": fast.frame_id,
             "joint": fast.joint, "x": x, "y": y, "z": z, "confidence": fast.confidence,
@@ -249,8 +265,10 @@ def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
     if rows.get("_skeleton_fast"):
         skeleton_parts.insert(0, _skeleton_table(result.file_id, rows["_skeleton_fast"]))
     if skeleton_parts:
-        joined = pa.concat_tables([t.cast(TABLES["skeleton_joints"].schema)
-                                   for t in skeleton_parts])
+        # Mixed parts (fast and generic) are joined as plain strings; a lone fast part keeps
+        # its dictionary-encoded strings all the way to Parquet.
+        joined = skeleton_parts[0] if len(skeleton_parts) == 1 else pa.concat_tables(
+            [t.cast(TABLES["skeleton_joints"].schema) for t in skeleton_parts])
         tables["skeleton_joints"] = _mask_missing_joints(joined)
     for name in ("tf", "robot_poses", "joint_states", "images", "point_clouds"):
         if rows.get(name):

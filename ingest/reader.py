@@ -1,8 +1,9 @@
-"""The one record shape every log reader yields: a connection, a log time and the raw bytes.
+"""The one record shape every log reader yields: a batch of one connection's raw messages.
 
 Readers read bytes; decoding is chosen afterwards, once per connection (``ingest.decode``).
-A reader that meets damage part-way raises :class:`ingest.errors.DamagedSourceError` after
-yielding everything before it.
+Messages come in batches (an MCAP chunk's messages of one channel, say) so that no Python object
+is built per message on the way. A reader that meets damage part-way raises
+:class:`ingest.errors.DamagedSourceError` after yielding everything before it.
 """
 
 from __future__ import annotations
@@ -36,11 +37,13 @@ class Connection:
     definition: str
 
 
-@dataclass(frozen=True)
-class RawMessage:
+@dataclass
+class MessageBatch:
+    """Messages of one connection in file order: log times (ns) and serialised payloads."""
+
     connection: Connection
-    log_time_ns: int
-    data: bytes
+    log_times: list[int]
+    payloads: list[bytes]
 
 
 class LogReader(Protocol):
@@ -49,7 +52,7 @@ class LogReader(Protocol):
     format: str
     profile: str
 
-    def messages(self) -> Iterator[RawMessage]:
+    def batches(self) -> Iterator[MessageBatch]:
         """Every message in file order; DamagedSourceError after the last good one."""
         ...
 

@@ -11,9 +11,10 @@ from rosbags.rosbag2 import Reader as Rosbag2Reader
 from rosbags.rosbag2 import ReaderError as Rosbag2ReaderError
 
 from ingest.errors import DamagedSourceError, NotALogError
-from ingest.reader import Connection, RawMessage
+from ingest.reader import Connection, MessageBatch
 from ingest.roles import normalise_msgtype
 
+_BATCH = 4096
 _READER_ERRORS = (Rosbag1ReaderError, Rosbag2ReaderError, OSError, ValueError, KeyError,
                   EOFError)
 
@@ -30,7 +31,7 @@ class RosbagReader:
     def warnings(self) -> list[str]:
         return []
 
-    def messages(self) -> Iterator[RawMessage]:
+    def batches(self) -> Iterator[MessageBatch]:
         try:
             reader = Rosbag1Reader(self.path) if self.ros1 else Rosbag2Reader(self.path)
             reader.open()
@@ -48,14 +49,25 @@ class RosbagReader:
                 if not self.ros1:
                     self.profile = "ros2"
             iterator = reader.messages()
+            batch: MessageBatch | None = None
             while True:
                 try:
                     conn, timestamp, data = next(iterator)
                 except StopIteration:
-                    return
+                    break
                 except _READER_ERRORS as err:
+                    if batch is not None:
+                        yield batch
                     raise DamagedSourceError(self.path, str(err).splitlines()[0]) from err
-                yield RawMessage(connections[conn.id], timestamp, bytes(data))
+                if batch is None or batch.connection.id != conn.id or \
+                        len(batch.log_times) >= _BATCH:
+                    if batch is not None:
+                        yield batch
+                    batch = MessageBatch(connections[conn.id], [], [])
+                batch.log_times.append(timestamp)
+                batch.payloads.append(bytes(data))
+            if batch is not None:
+                yield batch
         finally:
             reader.close()
 

@@ -36,7 +36,7 @@ class SkeletonColumns:
         Which input message each row comes from.
     stamp_ns : ndarray of int64, shape (n_rows,)
         Header stamp, nanoseconds since the epoch.
-    frame_id, uuid, joint : pyarrow.StringArray, length n_rows
+    frame_id, uuid, joint : pyarrow.Array of strings (possibly dictionary-encoded), length n_rows
     user_id : ndarray of int32, shape (n_rows,)
     xyz : ndarray of float64, shape (n_rows, 3)
         Joint position in the camera frame, metres.
@@ -212,30 +212,6 @@ class _Layout:
     length_fields: tuple[tuple[int, int], ...]  # (offset, expected uint32 value)
     cdr: bool  # the first two bytes must then be the little-endian encapsulation
 
-    def dtype(self) -> np.dtype:
-        names, formats, offsets = ["sec", "nanosec", "user_id"], ["<i4", "<u4", "<i4"], []
-        offsets += [self.stamp[0], self.stamp[1], self.user_id]
-        for field, (at, size) in (("frame_id", self.frame_id), ("uuid", self.uuid)):
-            names.append(field)
-            formats.append(f"S{max(size, 1)}")
-            offsets.append(at)
-        for j, ((at, size), xyz, conf) in enumerate(
-            zip(self.joint_names, self.joint_xyz, self.joint_confidence, strict=True)
-        ):
-            names += [f"name{j}", f"xyz{j}", f"conf{j}"]
-            formats += [f"S{max(size, 1)}", ("<f8", (3,)), "<f4"]
-            offsets += [at, xyz, conf]
-        for k, (at, _) in enumerate(self.length_fields):
-            names.append(f"len{k}")
-            formats.append("<u4")
-            offsets.append(at)
-        if self.cdr:
-            names += ["encapsulation0", "encapsulation1"]
-            formats += ["u1", "u1"]
-            offsets += [0, 1]
-        return np.dtype({"names": names, "formats": formats, "offsets": offsets,
-                         "itemsize": self.length})
-
 
 def _layout_of(message: bytes, ros1: bool) -> _Layout | None:
     """Parse one message's layout, or None if it is not a well-formed skeleton message."""
@@ -296,43 +272,61 @@ def _layout_of(message: bytes, ros1: bool) -> _Layout | None:
                    tuple(conf), tuple(lengths), cdr=not ros1)
 
 
-def _fixed_strings(values: np.ndarray, size: int, repeat: int = 1) -> pa.Array:
-    """Strings from a fixed-width bytes array (each exactly ``size`` bytes), repeated."""
-    data = np.repeat(values, repeat) if repeat != 1 else values
-    if size == 0:
-        return pa.array([""] * len(data), pa.string())
-    offsets = np.arange(len(data) + 1, dtype=np.int32) * size
-    return pa.StringArray.from_buffers(len(data), pa.py_buffer(offsets),
-                                       pa.py_buffer(np.ascontiguousarray(data).tobytes()))
+def _repeated_strings(values: np.ndarray, size: int, repeat: int) -> pa.Array:
+    """Strings from a fixed-width bytes array (each ``size`` bytes), each repeated ``repeat``
+    times, as a dictionary array: the few distinct values are decoded once."""
+    uniques, inverse = np.unique(values, return_inverse=True)
+    dictionary = pa.array([bytes(u[:size]).decode("utf-8", "replace") for u in uniques],
+                          pa.string())
+    indices = np.repeat(inverse.astype(np.int32).ravel(), repeat)
+    return pa.DictionaryArray.from_arrays(pa.array(indices), dictionary)
+
+
+def _gather(raw: np.ndarray, offsets: tuple[int, ...] | list[int], size: int,
+            dtype: str) -> np.ndarray:
+    """Fields of ``size`` bytes at ``offsets`` in every row of ``raw`` (n, L), as (n, k) dtype.
+
+    Each field is one strided slice copy (the loop runs over fields, never over messages); only
+    the fields' bytes are copied, not the whole messages.
+    """
+    out = np.empty((raw.shape[0], len(offsets) * size), np.uint8)
+    for k, at in enumerate(offsets):
+        out[:, k * size : (k + 1) * size] = raw[:, at : at + size]
+    return out.view(dtype)
 
 
 def _decode_group(messages: list[bytes], index: np.ndarray, layout: _Layout) -> tuple[
         dict[str, object], np.ndarray]:
     """Decode messages of one layout; returns columns of those that match it and the misfits."""
-    records = np.frombuffer(b"".join(messages[i] for i in index), dtype=layout.dtype())
-    ok = np.ones(len(records), bool)
-    for k, (_, expected) in enumerate(layout.length_fields):
-        ok &= records[f"len{k}"] == expected
+    raw = np.frombuffer(b"".join(messages[i] for i in index), np.uint8).reshape(
+        len(index), layout.length)
+    offsets, expected = zip(*layout.length_fields, strict=True)
+    ok = (_gather(raw, offsets, 4, "<u4") == np.array(expected, np.uint32)).all(axis=1)
     if layout.cdr:
-        ok &= (records["encapsulation0"] == _CDR_LE[0]) & (records["encapsulation1"] == _CDR_LE[1])
-    good = records[ok]
+        ok &= (raw[:, 0] == _CDR_LE[0]) & (raw[:, 1] == _CDR_LE[1])
+    good = raw if ok.all() else raw[ok]
     n_joints = len(layout.joint_names)
-    joint_arrays = [(good[f"name{j}"], size) for j, (_, size) in enumerate(layout.joint_names)]
     # Row order: message-major, joint-minor.
-    if n_joints:
-        xyz = np.stack([good[f"xyz{j}"] for j in range(n_joints)], axis=1).reshape(-1, 3)
-        confidence = np.stack([good[f"conf{j}"] for j in range(n_joints)], axis=1).ravel()
-    else:
-        xyz, confidence = np.zeros((0, 3)), np.zeros(0, np.float32)
-    joint = _interleave_names(joint_arrays, len(good))
-    stamp = good["sec"].astype(np.int64) * 1_000_000_000 + good["nanosec"].astype(np.int64)
+    xyz = _gather(good, layout.joint_xyz, 24, "<f8").reshape(-1, 3)
+    confidence = _gather(good, layout.joint_confidence, 4, "<f4").ravel()
+    names = [(_gather(good, [at], size, f"S{max(size, 1)}")[:, 0] if size else
+              np.zeros(len(good), "S1"), size) for at, size in layout.joint_names]
+    sec = _gather(good, [layout.stamp[0]], 4, "<i4")[:, 0].astype(np.int64)
+    nanosec = _gather(good, [layout.stamp[1]], 4, "<u4")[:, 0].astype(np.int64)
+
+    def text(at_size: tuple[int, int]) -> pa.Array:
+        at, size = at_size
+        values = (_gather(good, [at], size, f"S{size}")[:, 0] if size
+                  else np.zeros(len(good), "S1"))
+        return _repeated_strings(values, size, n_joints)
+
     columns = {
         "message_index": np.repeat(index[ok], n_joints),
-        "stamp_ns": np.repeat(stamp, n_joints),
-        "frame_id": _fixed_strings(good["frame_id"], layout.frame_id[1], n_joints),
-        "uuid": _fixed_strings(good["uuid"], layout.uuid[1], n_joints),
-        "user_id": np.repeat(good["user_id"], n_joints),
-        "joint": joint,
+        "stamp_ns": np.repeat(sec * 1_000_000_000 + nanosec, n_joints),
+        "frame_id": text(layout.frame_id),
+        "uuid": text(layout.uuid),
+        "user_id": np.repeat(_gather(good, [layout.user_id], 4, "<i4")[:, 0], n_joints),
+        "joint": _interleave_names(names, len(good)),
         "xyz": xyz,
         "confidence": confidence,
     }
@@ -355,7 +349,7 @@ def _interleave_names(slots: list[tuple[np.ndarray, int]], n_messages: int) -> p
                                for u in uniques], np.int32)
             codes[:, j] = lookup[inverse]
     words = pa.array([w.decode("utf-8", "replace") for w in dictionary], pa.string())
-    return pa.DictionaryArray.from_arrays(pa.array(codes.ravel()), words).cast(pa.string())
+    return pa.DictionaryArray.from_arrays(pa.array(codes.ravel()), words)
 
 
 def decode_skeletons(messages: list[bytes], ros1: bool) -> SkeletonColumns:
@@ -413,20 +407,27 @@ def _assemble(parts: list[dict[str, object]], failed: np.ndarray) -> SkeletonCol
                                np.zeros(0, np.int32), empty, np.zeros((0, 3)),
                                np.zeros(0, np.float32), failed)
     message_index = np.concatenate([p["message_index"] for p in parts])
-    order = np.argsort(message_index, kind="stable")
-    take = pa.array(order)
+    in_order = len(parts) == 1 or bool(np.all(np.diff(message_index) >= 0))
+    order = None if in_order else np.argsort(message_index, kind="stable")
 
     def strings(name: str) -> pa.Array:
-        return pa.concat_arrays([p[name] for p in parts]).take(take)
+        if len(parts) == 1:
+            return parts[0][name]
+        joined = pa.concat_arrays([p[name].cast(pa.string()) for p in parts])
+        return joined if order is None else joined.take(pa.array(order))
+
+    def numbers(name: str, dtype: type) -> np.ndarray:
+        joined = np.concatenate([p[name] for p in parts])
+        return (joined if order is None else joined[order]).astype(dtype, copy=False)
 
     return SkeletonColumns(
-        message_index=message_index[order],
-        stamp_ns=np.concatenate([p["stamp_ns"] for p in parts])[order],
+        message_index=numbers("message_index", np.int64),
+        stamp_ns=numbers("stamp_ns", np.int64),
         frame_id=strings("frame_id"),
         uuid=strings("uuid"),
-        user_id=np.concatenate([p["user_id"] for p in parts])[order].astype(np.int32),
+        user_id=numbers("user_id", np.int32),
         joint=strings("joint"),
-        xyz=np.concatenate([p["xyz"] for p in parts])[order],
-        confidence=np.concatenate([p["confidence"] for p in parts])[order].astype(np.float32),
+        xyz=numbers("xyz", np.float64),
+        confidence=numbers("confidence", np.float32),
         failed=failed,
     )

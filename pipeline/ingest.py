@@ -9,14 +9,15 @@ missing was never finished and is read again, its leftovers replaced.
 
 from __future__ import annotations
 
+import datetime as dt
 import logging
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 
 from ingest.api import IngestOptions, SourceResult, finish, read_source
 from ingest.sources import Source, discover, file_id_of
@@ -25,7 +26,6 @@ from pipeline.progress import StageProgress
 from pipeline.workspace import StageRun
 from warehouse.lake import Warehouse
 from warehouse.ledger import fingerprint
-from warehouse.tables import TABLES
 
 log = logging.getLogger(__name__)
 
@@ -124,11 +124,13 @@ def failed_result(source: Source, sha256: str, options: IngestOptions,
 
 
 def _write_by_date(warehouse: Warehouse, table_name: str, file_id: str, table: pa.Table) -> int:
-    dates = table.column("date")
+    days = table.column("date").combine_chunks().cast(pa.int32()).to_numpy()
     data = table.drop_columns(["date"])
-    for date in pc.unique(dates).to_pylist():
-        part = data.filter(pc.equal(dates, pa.scalar(date, pa.date32())))
-        warehouse.write_source(table_name, date, file_id, part.cast(TABLES[table_name].schema))
+    unique_days = np.unique(days)
+    for day in unique_days:
+        part = data if len(unique_days) == 1 else data.filter(pa.array(days == day))
+        date = dt.date(1970, 1, 1) + dt.timedelta(days=int(day))
+        warehouse.write_source(table_name, date, file_id, part)
     return table.num_rows
 
 

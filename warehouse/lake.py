@@ -248,7 +248,19 @@ def conform(spec: TableSpec, data: pa.Table) -> pa.Table:
     extra = [name for name in data.column_names if name not in spec.schema.names]
     if extra:
         raise SchemaMismatchError(spec.name, f"unknown columns {extra}")
+    selected = data.select(spec.schema.names)
+    # A dictionary-encoded string column stays encoded: Parquet stores it that way anyway, and
+    # readers see plain strings. Casting it first would only build every string once more.
+    target = pa.schema([
+        pa.field(f.name, selected.schema.field(f.name).type)
+        if _is_dictionary_of(selected.schema.field(f.name).type, f.type) else f
+        for f in spec.schema
+    ])
     try:
-        return data.select(spec.schema.names).cast(spec.schema)
+        return selected.cast(target)
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as err:
         raise SchemaMismatchError(spec.name, str(err).splitlines()[0]) from err
+
+
+def _is_dictionary_of(actual: pa.DataType, wanted: pa.DataType) -> bool:
+    return pa.types.is_dictionary(actual) and actual.value_type == wanted

@@ -50,6 +50,15 @@ class Expected:
     images: int
 
 
+def plain(table):
+    """``table`` with dictionary-encoded columns decoded (as a reader of the lake sees them)."""
+    import pyarrow as pa
+
+    return table.cast(pa.schema([
+        pa.field(f.name, f.type.value_type if pa.types.is_dictionary(f.type) else f.type)
+        for f in table.schema]))
+
+
 def joint_position(person: int, frame: int, joint: int) -> tuple[float, float, float]:
     return (0.1 * joint - 0.5 + 0.01 * frame, -0.3 + 0.05 * joint, 2.0 + person + 0.001 * frame)
 

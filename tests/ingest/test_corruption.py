@@ -58,10 +58,11 @@ def test_truncated_mcap_keeps_every_message_before_the_cut(tmp_path: Path, intac
     assert result.status == "partial"
     assert result.error
     joints = result.tables.get("skeleton_joints")
+    joints = None if joints is None else logs.plain(joints)
     recovered = 0 if joints is None else joints.num_rows // 15
     assert recovered >= _count_readable(cut)
     if joints is not None:
-        reference = whole.tables["skeleton_joints"]
+        reference = logs.plain(whole.tables["skeleton_joints"])
         kept = reference.filter(pc.is_in(reference["log_time_ns"],
                                          value_set=pc.unique(joints["log_time_ns"])))
         order = [("log_time_ns", "ascending"), ("joint", "ascending")]

@@ -34,6 +34,7 @@ def _read(tmp_path: Path, writer: str):
 
 
 def _comparable(table: pa.Table) -> pa.Table:
+    table = logs.plain(table)
     keep = [c for c in table.column_names if c not in _ID_COLUMNS]
     sort = [(c, "ascending") for c in ("topic", "log_time_ns", "joint", "name", "child", "x")
             if c in keep]
@@ -45,7 +46,7 @@ def test_values_round_trip(tmp_path: Path, writer: str) -> None:
     result = _read(tmp_path, writer)
     expected = logs.expected()
     assert result.status == "ok", result.error
-    joints = result.tables["skeleton_joints"]
+    joints = logs.plain(result.tables["skeleton_joints"])
     assert joints.num_rows == expected.joint_rows
     assert joints.column("x").null_count == expected.missing_joints
     assert result.tables["tf"].num_rows == expected.tf_rows
@@ -111,10 +112,10 @@ def test_leeds_folder(tmp_path: Path) -> None:
     assert source.format is SourceFormat.LEEDS and source.path == folder
     result = read_source(source, IngestOptions())
     assert result.status == "ok", result.error
-    joints = result.tables["skeleton_joints"]
+    joints = logs.plain(result.tables["skeleton_joints"])
     assert joints.num_rows == logs.FRAMES * len(JOINT_NAMES)
     assert set(joints.column("uuid").to_pylist()) == {logs.PEOPLE[0]}
-    reference = _read(tmp_path, "mcap_ros2").tables["skeleton_joints"]
+    reference = logs.plain(_read(tmp_path, "mcap_ros2").tables["skeleton_joints"])
     first = reference.filter(pc.equal(reference["uuid"], logs.PEOPLE[0]))
     for column in ("x", "y", "z", "confidence", "stamp_ns", "joint"):
         assert joints.sort_by([("stamp_ns", "ascending"), ("joint", "ascending")]).column(
