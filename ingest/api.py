@@ -128,6 +128,10 @@ def read_source(source: Source, options: IngestOptions, sha256: str | None = Non
         from ingest.leeds import read_leeds
 
         return read_leeds(result, options)
+    if source.format is SourceFormat.ANNOTATIONS:
+        from ingest.annotations_csv import read_annotations_csv
+
+        return read_annotations_csv(result, options)
     try:
         reader = _reader(source)
         result.format = reader.format

@@ -22,6 +22,9 @@ SQLITE_MAGIC = b"SQLite format 3\x00"
 _HASH_BLOCK = 1 << 20
 # Files that belong to a dataset's layout without being logs themselves.
 _IGNORED_NAMES = frozenset({"labels.txt", "meta.txt", "README", "README.md", ".DS_Store"})
+# Text files beside logs (ground truth, metadata) that are not sources unless recognised.
+_SIDE_FILE_SUFFIXES = frozenset({".csv", ".yaml", ".yml", ".json", ".txt", ".md"})
+ANNOTATION_COLUMNS = ("uuid", "label", "start_ns", "end_ns")
 
 
 class SourceFormat(StrEnum):
@@ -29,6 +32,7 @@ class SourceFormat(StrEnum):
     ROSBAG1 = "rosbag1"
     ROSBAG2 = "rosbag2"
     LEEDS = "leeds"
+    ANNOTATIONS = "annotations"
     UNKNOWN = "unknown"
 
 
@@ -84,8 +88,22 @@ def _magic(path: Path) -> bytes:
         return b""
 
 
-def detect_file(path: Path) -> Source:
-    """The format of one file, from its first bytes."""
+def is_annotation_csv(path: Path) -> bool:
+    """A CSV of ground-truth segments: a header naming uuid, label, start_ns and end_ns."""
+    try:
+        with open(path, encoding="utf-8") as handle:
+            header = handle.readline().strip().split(",")
+    except (OSError, UnicodeDecodeError):
+        return False
+    return all(column in header for column in ANNOTATION_COLUMNS)
+
+
+def detect_file(path: Path) -> Source | None:
+    """The format of one file from its first bytes; None for a side file that is no source."""
+    if path.suffix.lower() in _SIDE_FILE_SUFFIXES:
+        if path.suffix.lower() == ".csv" and is_annotation_csv(path):
+            return Source(path, SourceFormat.ANNOTATIONS)
+        return None
     head = _magic(path)
     if head.startswith(MCAP_MAGIC):
         return Source(path, SourceFormat.MCAP)
@@ -122,8 +140,9 @@ def discover(paths: list[Path]) -> list[Source]:
 
 def _walk(path: Path, found: dict[Path, Source]) -> None:
     if path.is_file():
-        if path.name not in _IGNORED_NAMES:
-            found[path] = detect_file(path)
+        source = detect_file(path) if path.name not in _IGNORED_NAMES else None
+        if source is not None:
+            found[path] = source
         return
     if (path / "metadata.yaml").is_file():
         found[path] = Source(path, SourceFormat.ROSBAG2)

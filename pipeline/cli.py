@@ -157,6 +157,99 @@ def ingest(state: CliState, paths: tuple[Path, ...], workers: int, force: bool) 
                             "the others were ingested; fix or remove those and run again")
 
 
+def _date(_ctx: click.Context, _param: click.Parameter, value: str | None):
+    import datetime as dt
+
+    if value is None:
+        return None
+    try:
+        return dt.date.fromisoformat(value)
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not a date; write it as YYYY-MM-DD") from None
+
+
+@cli.command()
+@click.option("--out", type=click.Path(path_type=Path), required=True,
+              help="Folder to write the logs and ground truth into (must be empty).")
+@click.option("--days", type=click.IntRange(min=1), default=7, show_default=True)
+@click.option("--start-date", callback=_date, default="2026-12-07", show_default=True,
+              help="First day, YYYY-MM-DD.")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--format", "fmt", type=click.Choice(["mcap", "rosbag2", "rosbag1", "leeds"]),
+              default="mcap", show_default=True)
+@click.option("--robots", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option("--people-per-day", type=click.IntRange(min=1), default=None,
+              help="Visitors per day (default: the paper's deployment).")
+def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
+             people_per_day: int | None) -> None:
+    """Simulate robots watching a kitchen; write real robot logs with ground truth."""
+    from simulate.api import DEFAULT_PEOPLE_PER_DAY, SimulationParams
+    from simulate.api import simulate as run_simulation
+
+    params = SimulationParams(out=out, days=days, start_date=start_date, seed=seed, format=fmt,
+                              robots=robots,
+                              people_per_day=people_per_day or DEFAULT_PEOPLE_PER_DAY)
+    summary = run_simulation(params)
+    click.echo(f"simulated {summary.days} days x {summary.robots} robot(s) into {out}")
+    click.echo(f"  people observed     {summary.people_observed} (of {summary.people_visited} "
+               "visitors)")
+    click.echo(f"  observations        {summary.observations}: poses mean "
+               f"{summary.poses_per_observation_mean:.0f}, sd "
+               f"{summary.poses_per_observation_std:.0f}")
+    click.echo(f"  annotated clips     {summary.clips}: poses mean "
+               f"{summary.poses_per_clip_mean:.0f}, sd {summary.poses_per_clip_std:.0f}")
+    click.echo(f"  no activity         {summary.no_activity_share:.0%} of people observed")
+    click.echo(f"  skeleton messages   {summary.skeleton_messages:,}; cloud points "
+               f"{summary.cloud_points:,}; files {len(summary.files)}")
+    for label, count in sorted(summary.label_counts.items(), key=lambda kv: -kv[1]):
+        click.echo(f"    {label:<28} {count:>4}")
+
+
+@cli.command()
+@click.option("--date", "date", callback=_date, required=True, help="Partition, YYYY-MM-DD.")
+@pass_state
+def transform(state: CliState, date) -> None:
+    """Observations, map poses, documents, QSR intervals and codewords of one date."""
+    from pipeline.transform import run_transform
+    from pipeline.workspace import open_warehouse, stage_run
+
+    warehouse, config_ = open_warehouse(state.root)
+    with stage_run(warehouse, "transform", date) as run:
+        summary = run_transform(run, config_, date)
+    docs = ", ".join(f"{n} {kind}" for kind, n in sorted(summary.documents.items()))
+    click.echo(f"transformed {date}: {summary.observations} observations "
+               f"({summary.failed_observations} failed), {summary.frames:,} frames, "
+               f"documents {docs or 'none'}; {summary.codewords:,} codewords "
+               f"({summary.new_codewords:,} new) in {summary.seconds:.1f} s")
+    for table, rows in sorted(run.output_rows.items()):
+        click.echo(f"  {table:<16} {rows:>12,} rows")
+
+
+@cli.group()
+def objects() -> None:
+    """Key objects: import the manual set."""
+
+
+@objects.command("import")
+@click.argument("file", type=click.Path(path_type=Path))
+@click.option("--date", "date", callback=_date, default=None,
+              help="Map date of the set (default: today).")
+@pass_state
+def objects_import(state: CliState, file: Path, date) -> None:
+    """Import a YAML or CSV file of named key objects as the manual set."""
+    import datetime as dt
+
+    from pipeline.objects import import_manual_objects
+    from pipeline.workspace import open_warehouse, stage_run
+
+    warehouse, _ = open_warehouse(state.root)
+    date = date or dt.datetime.now(dt.UTC).date()
+    with stage_run(warehouse, "objects_import", date) as run:
+        imported = import_manual_objects(run, file, date)
+    click.echo(f"imported {len(imported)} manual key objects for {date}: "
+               + ", ".join(o.name for o in imported))
+
+
 @cli.group()
 def config() -> None:
     """Show the configuration."""

@@ -19,6 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.errors import ConfigError
+from transforms.codewords import GraphPathParams
+from transforms.params import QSRParams
 from warehouse.tables import JOINT_NAMES as JOINTS
 
 CALCULI = ("tpcc", "qdc", "qtc")
@@ -75,13 +77,14 @@ class QSRSection:
         ["left_hand", "right_hand", "left_shoulder", "right_shoulder"], "TPCC referent joints"
     )
     qdc_subjects: list[str] = _param(["left_hand", "right_hand", "torso"],
-                                     "joints related to each key object by QDC (map frame)")
+                                     "joints related to each key object by QDC and QTC (map "
+                                     "frame)")
     qdc_boundaries_m: list[float] = _param([0.25, 0.5, 1.0], "QDC distance boundaries Δ, metres")
     qdc_labels: list[str] = _param(["touch", "near", "medium", "ignore"],
                                    "QDC labels, one more than boundaries; the last is dropped")
     qtc_variant: str = _param("qtc_b", "QTC variant: qtc_b, qtc_c or qtc_bc")
-    qtc_subjects: list[str] = _param(["left_hand", "right_hand", "torso"],
-                                     "joints related to each key object by QTC")
+    qtc_bc_threshold_m: float = _param(1.22, "QTC_BC only: at or under this distance the QTC_C "
+                                       "form, over it the QTC_B form, metres")
     qtc_quantisation_m: float = _param(0.01, "QTC quantisation: movement at or under this per "
                                        "frame counts as still, metres (the paper gives none)")
     filter_window: int = _param(10, "window n of the mode filter applied to every relation")
@@ -237,7 +240,7 @@ def validate(config: Config, source: str = "configuration") -> None:
     for key in ("tpcc_origin", "tpcc_relatum"):
         _require(getattr(q, key) in joints, source,
                  f"qsr.{key} = {getattr(q, key)!r} is not a joint; use one of {', '.join(JOINTS)}")
-    for key in ("tpcc_referents", "qdc_subjects", "qtc_subjects"):
+    for key in ("tpcc_referents", "qdc_subjects"):
         bad = [j for j in getattr(q, key) if j not in joints]
         _require(not bad, source, f"qsr.{key} has {bad[0] if bad else ''!r}, which is not a "
                  f"joint; use some of {', '.join(JOINTS)}")
@@ -282,6 +285,25 @@ def validate(config: Config, source: str = "configuration") -> None:
     except (zoneinfo.ZoneInfoNotFoundError, ValueError):
         raise ConfigError(source, f"warehouse.time_zone = {config.warehouse.time_zone!r} is not "
                           "an IANA time zone (e.g. 'UTC', 'Europe/London')") from None
+
+
+def qsr_params(config: Config) -> QSRParams:
+    """The encoder's parameters (:class:`transforms.params.QSRParams`) from the configuration."""
+    q = config.qsr
+    calculi = [q.qtc_variant if name == "qtc" else name for name in q.calculi]
+    return QSRParams(
+        tpcc_origin=q.tpcc_origin, tpcc_relatum=q.tpcc_relatum, tpcc_referents=q.tpcc_referents,
+        qdc_subjects=q.qdc_subjects, qdc_boundaries=q.qdc_boundaries_m, qdc_labels=q.qdc_labels,
+        qtc_quantisation=q.qtc_quantisation_m, filter_window=q.filter_window, calculi=calculi,
+        qtc_distance_threshold=q.qtc_bc_threshold_m,
+    )
+
+
+def graph_path_params(config: Config) -> GraphPathParams:
+    """η, ρ and subject types (:class:`transforms.codewords.GraphPathParams`)."""
+    c = config.codewords
+    return GraphPathParams(max_length=c.max_path_nodes, max_rows=c.max_rows,
+                           subject_types=dict(c.subject_types))
 
 
 def config_to_dict(config: Config) -> dict[str, dict[str, Any]]:

@@ -25,18 +25,22 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from transforms._tracks import MISSING_CODE
+from transforms.codewords import DocumentCodewords, GraphPathParams, document_codewords
 from transforms.errors import LengthMismatchError, MissingTrackError, ShapeError
 from transforms.intervals import combine_map_codes, episodes, filter_rows
 from transforms.params import QSRParams
 from transforms.qsr import TPCC_RELATIONS, qdc_codes, tpcc_codes
 from transforms.qtc import QTC_RELATIONS, qtc_codes
+from warehouse.tables import JOINT_NAMES
 
 __all__ = [
     "CAMERA",
     "MAP",
     "IntervalTable",
     "camera_intervals",
+    "encode_document",
     "encode_intervals",
+    "joint_tracks",
     "map_intervals",
 ]
 
@@ -210,3 +214,32 @@ def encode_intervals(
     """
     params = QSRParams() if params is None else params
     return _concat([camera_intervals(camera, params), map_intervals(map_tracks, objects, params)])
+
+
+def joint_tracks(points: NDArray[np.float64]) -> dict[str, NDArray[np.float64]]:
+    """Per-joint tracks ``{name: (T, 3)}`` of an array (T, 15, 3) in the order of JOINT_NAMES."""
+    return {name: points[:, k, :] for k, name in enumerate(JOINT_NAMES)}
+
+
+def encode_document(
+    camera: NDArray[np.float64],
+    map_xyz: NDArray[np.float64],
+    objects: Mapping[str, ArrayLike],
+    qsr: QSRParams,
+    paths: GraphPathParams,
+) -> tuple[IntervalTable, DocumentCodewords]:
+    """A document's intervals and its bag of codewords.
+
+    Parameters
+    ----------
+    camera, map_xyz : ndarray of shape (T, 15, 3)
+        The document's joints in the camera's optical frame and in the map, metres, NaN where
+        missing; joint order of :data:`warehouse.tables.JOINT_NAMES`.
+    objects : mapping of str to array_like of shape (3,)
+        Key objects in the map, metres.
+    qsr, paths : the encoder's parameters.
+    """
+    intervals = encode_intervals(joint_tracks(camera), joint_tracks(map_xyz), objects, qsr)
+    codewords = document_codewords(intervals.graph, intervals.subject, intervals.obj,
+                                   intervals.value, intervals.start, intervals.end, paths)
+    return intervals, codewords

@@ -1,0 +1,241 @@
+"""The transform stage of one date: bronze skeletons to observations, poses, documents,
+intervals, interval edges, codeword counts and the codebook (DESIGN §7, §8).
+
+Everything written is a whole partition of date D, replaced atomically, and computed from D's
+bronze partitions, the key objects, the annotations and the configuration alone, so a rerun of
+D writes identical bytes. The codebook is append-only: D's partition holds the codewords first
+seen on D, i.e. those of D's documents that no earlier partition holds.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from pipeline.config import Config, graph_path_params, qsr_params
+from pipeline.objects import key_objects_for
+from pipeline.progress import StageProgress
+from pipeline.workspace import StageRun
+from transforms.documents import Annotation, Document, observation_documents
+from transforms.encoding import encode_document
+from transforms.observations import Frames, ObservationSpans, pivot_frames, split_observations
+from transforms.poses import MapPoses, RobotTrack, map_poses, waypoint_name
+from transforms.tf_buffer import TransformBuffer
+from warehouse.lake import Warehouse
+from warehouse.ledger import fingerprint
+from warehouse.tables import JOINT_NAMES, TABLES
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class TransformSummary:
+    date: dt.date
+    observations: int = 0
+    failed_observations: int = 0
+    documents: dict[str, int] = field(default_factory=dict)
+    frames: int = 0
+    codewords: int = 0
+    new_codewords: int = 0
+    seconds: float = 0.0
+
+
+def _buffers(tf: pa.Table) -> dict[str, TransformBuffer]:
+    buffers = {}
+    for file_id in pc.unique(tf["file_id"]).to_pylist():
+        rows = tf.filter(pc.equal(tf["file_id"], file_id))
+        columns = {name: rows[name].to_numpy(zero_copy_only=False) for name in rows.column_names}
+        buffers[file_id] = TransformBuffer(
+            columns["parent"], columns["child"], columns["stamp_ns"],
+            np.stack([columns[k] for k in ("tx", "ty", "tz")], axis=1),
+            np.stack([columns[k] for k in ("qx", "qy", "qz", "qw")], axis=1),
+            columns["is_static"])
+    return buffers
+
+
+def _robots(poses: pa.Table, states: pa.Table) -> dict[str, RobotTrack]:
+    robots = {}
+    for file_id in pc.unique(poses["file_id"]).to_pylist():
+        p = poses.filter(pc.equal(poses["file_id"], file_id)).sort_by("stamp_ns")
+        s = states.filter(pc.equal(states["file_id"], file_id)).sort_by("stamp_ns")
+        pan = s.filter(pc.equal(s["name"], "ptu_pan"))
+        tilt = s.filter(pc.equal(s["name"], "ptu_tilt"))
+        if pan.num_rows != tilt.num_rows or not pan.num_rows:
+            continue
+        robots[file_id] = RobotTrack(
+            p["stamp_ns"].to_numpy(), np.stack([p[k].to_numpy() for k in "xyz"], axis=1),
+            np.stack([p[k].to_numpy() for k in ("qx", "qy", "qz", "qw")], axis=1),
+            pan["stamp_ns"].to_numpy(), pan["position"].to_numpy(), tilt["position"].to_numpy())
+    return robots
+
+
+def _annotations(warehouse: Warehouse) -> list[Annotation]:
+    found = []
+    for day in warehouse.partitions("annotations"):
+        for r in warehouse.read_partition("annotations", day).to_pylist():
+            if r["start_ns"] is not None and r["end_ns"] is not None:
+                found.append(Annotation(r["annotation_id"], r["uuid"], r["label"], r["start_ns"],
+                                        r["end_ns"]))
+    return found
+
+
+def _ts(ns: np.ndarray) -> pa.Array:
+    return pa.array(np.asarray(ns, np.int64) // 1000, pa.timestamp("us", tz="UTC"))
+
+
+def _observation_table(frames: Frames, spans: ObservationSpans, placed: MapPoses) -> pa.Table:
+    start_ns = frames.stamp_ns[spans.start]
+    end_ns = frames.stamp_ns[spans.stop - 1]
+    return pa.table({
+        "obs_id": pa.array(spans.obs_id.tolist(), pa.string()),
+        "uuid": pa.array(frames.uuid[spans.start].tolist(), pa.string()),
+        "file_id": pa.array(frames.file_id[spans.start].tolist(), pa.string()),
+        "start_ns": start_ns, "end_ns": end_ns,
+        "start_time": _ts(start_ns), "end_time": _ts(end_ns),
+        "n_frames": (spans.stop - spans.start).astype(np.int32),
+        "waypoint": pa.array(waypoint_name(placed.robot_xy), pa.string()),
+        "robot_x": placed.robot_xy[:, 0], "robot_y": placed.robot_xy[:, 1],
+        "status": pa.array(["ok" if e is None else "failed" for e in placed.error], pa.string()),
+        "error": pa.array(placed.error, pa.string()),
+    }, schema=TABLES["observations"].schema)
+
+
+def _pose_table(frames: Frames, spans: ObservationSpans, placed: MapPoses,
+                ok: np.ndarray) -> pa.Table:
+    n_joints = len(JOINT_NAMES)
+    index = np.concatenate([np.arange(s, e) for s, e, good in
+                            zip(spans.start, spans.stop, ok, strict=True) if good]
+                           or [np.zeros(0, np.int64)]).astype(np.int64)
+    obs_of_frame = np.repeat(np.flatnonzero(ok), (spans.stop - spans.start)[ok])
+    frame_in_obs = index - spans.start[obs_of_frame]
+    camera = frames.camera[index].reshape(-1, 3)
+    mapped = placed.xyz[index].reshape(-1, 3)
+    confidence = frames.confidence[index].ravel()
+
+    def column(values: np.ndarray) -> pa.Array:
+        return pa.array(values, pa.float64(), mask=np.isnan(values))
+
+    obs_ids = pa.DictionaryArray.from_arrays(
+        pa.array(np.repeat(obs_of_frame, n_joints).astype(np.int32)),
+        pa.array(spans.obs_id.tolist(), pa.string()))
+    joints = pa.DictionaryArray.from_arrays(
+        pa.array(np.tile(np.arange(n_joints, dtype=np.int32), len(index))),
+        pa.array(JOINT_NAMES, pa.string()))
+    return pa.table({
+        "obs_id": obs_ids,
+        "frame": np.repeat(frame_in_obs, n_joints).astype(np.int32),
+        "log_time_ns": np.repeat(frames.log_time_ns[index], n_joints),
+        "joint": joints,
+        "cx": column(camera[:, 0]), "cy": column(camera[:, 1]), "cz": column(camera[:, 2]),
+        "x": column(mapped[:, 0]), "y": column(mapped[:, 1]), "z": column(mapped[:, 2]),
+        "confidence": pa.array(confidence, pa.float32(), mask=np.isnan(confidence)),
+    })
+
+
+def _document_row(doc: Document, stamps_ns: np.ndarray) -> dict:
+    first = int(stamps_ns[doc.frame_ranges[0][0]])
+    return {"doc_id": doc.doc_id, "obs_id": doc.obs_id, "segmentation": doc.segmentation,
+            "frame_ranges": [{"start_frame": s, "end_frame": e} for s, e in doc.frame_ranges],
+            "n_frames": doc.n_frames, "label": doc.label, "start_ns": first,
+            "start_time": first // 1000}
+
+
+def _earlier_codewords(warehouse: Warehouse, date: dt.date) -> np.ndarray:
+    ids = [warehouse.read_partition("codebook", day)["codeword_id"].to_numpy()
+           for day in warehouse.partitions("codebook") if day < date]
+    return np.concatenate(ids) if ids else np.zeros(0, np.int64)
+
+
+def run_transform(run: StageRun, config: Config, date: dt.date) -> TransformSummary:
+    """Compute and write every silver partition of ``date``."""
+    warehouse = run.warehouse
+    summary = TransformSummary(date)
+    qsr, paths = qsr_params(config), graph_path_params(config)
+    objects = {o.name: np.array([o.x, o.y, o.z])
+               for o in key_objects_for(warehouse, config.objects.source, date)}
+    joints = warehouse.read_partition("skeleton_joints", date)
+    frames = pivot_frames(joints)
+    spans = split_observations(frames, int(config.observations.gap_split_s * 1e9))
+    placed = map_poses(frames, spans, _buffers(warehouse.read_partition("tf", date)),
+                       _robots(warehouse.read_partition("robot_poses", date),
+                               warehouse.read_partition("joint_states", date)),
+                       config.observations.camera_height_m)
+    ok = np.array([e is None for e in placed.error], bool)
+    annotations = _annotations(warehouse)
+    run.input_fingerprint = fingerprint(
+        [str(p) for day in [date] for t in ("skeleton_joints", "tf", "robot_poses",
+                                            "joint_states")
+         for p in warehouse.partition_files(t, day)],
+        sorted(objects), [a.annotation_id for a in annotations], qsr, paths)
+
+    documents, intervals, edges, counts = [], [], [], []
+    codebook: dict[int, tuple[str, int]] = {}
+    with StageProgress(f"transform {date}", int(ok.sum()), "observations") as progress:
+        for k in np.flatnonzero(ok):
+            start, stop = int(spans.start[k]), int(spans.stop[k])
+            stamps = frames.stamp_ns[start:stop]
+            for doc in observation_documents(spans.obs_id[k], frames.uuid[start], stamps,
+                                             annotations):
+                index = start + doc.frame_index()
+                table, words = encode_document(frames.camera[index], placed.xyz[index], objects,
+                                               qsr, paths)
+                documents.append(_document_row(doc, stamps))
+                n = len(table)
+                intervals.append(pa.table({
+                    "doc_id": pa.array([doc.doc_id] * n, pa.string()),
+                    "interval_id": np.arange(n, dtype=np.int32),
+                    "graph": table.graph, "subject": table.subject, "object": table.obj,
+                    "value": table.value, "start_frame": table.start.astype(np.int32),
+                    "end_frame": table.end.astype(np.int32)}))
+                edges.append(pa.table({
+                    "doc_id": pa.array([doc.doc_id] * len(words.edge_src), pa.string()),
+                    "src": words.edge_src.astype(np.int32), "dst": words.edge_dst.astype(np.int32),
+                    "allen": words.edge_allen}))
+                counts.append(pa.table({
+                    "doc_id": pa.array([doc.doc_id] * len(words.codeword_id), pa.string()),
+                    "codeword_id": words.codeword_id, "count": words.count.astype(np.int32)}))
+                for cid, text, length in zip(words.codeword_id.tolist(), words.text.tolist(),
+                                             words.length.tolist(), strict=True):
+                    codebook.setdefault(cid, (text, length))
+                summary.documents[doc.segmentation] = summary.documents.get(
+                    doc.segmentation, 0) + 1
+                if doc.segmentation == "whole":
+                    summary.frames += doc.n_frames
+            progress.advance(detail=f"{summary.frames:,} frames")
+        summary.seconds = progress.elapsed_s
+
+    earlier = _earlier_codewords(warehouse, date)
+    new_ids = sorted(set(codebook) - set(earlier.tolist()))
+    outputs = {
+        "observations": _observation_table(frames, spans, placed),
+        "poses": _pose_table(frames, spans, placed, ok),
+        "documents": pa.Table.from_pylist(documents, schema=TABLES["documents"].schema),
+        "qsr_intervals": _concat(intervals, "qsr_intervals"),
+        "interval_edges": _concat(edges, "interval_edges"),
+        "codeword_counts": _concat(counts, "codeword_counts"),
+        "codebook": pa.table({
+            "codeword_id": pa.array(new_ids, pa.int64()),
+            "text": pa.array([codebook[i][0] for i in new_ids], pa.string()),
+            "length": pa.array([codebook[i][1] for i in new_ids], pa.int8()),
+            "first_seen": pa.array([date] * len(new_ids), pa.date32())}),
+    }
+    for name, table in outputs.items():
+        warehouse.write_partition(name, date, table)
+        run.wrote(name, table.num_rows)
+    summary.observations = len(spans)
+    summary.failed_observations = int((~ok).sum())
+    summary.codewords = len(codebook)
+    summary.new_codewords = len(new_ids)
+    return summary
+
+
+def _concat(parts: list[pa.Table], table: str) -> pa.Table:
+    schema = TABLES[table].schema
+    if not parts:
+        return schema.empty_table()
+    return pa.concat_tables([p.cast(schema) for p in parts])
