@@ -41,8 +41,9 @@ demo: setup
 	$(BIN)/python -m pipeline.demo
 
 bench: setup
-	@shopt -s nullglob; for script in benchmarks/*.py; do \
-	  echo "== $$script"; $(BIN)/python $$script || exit 1; \
+	@shopt -s nullglob; for script in benchmarks/[a-z]*.py; do \
+	  name=$$(basename $$script .py); echo "== benchmarks.$$name"; \
+	  $(BIN)/python -m benchmarks.$$name || exit 1; \
 	done
 
 clean:

@@ -6,7 +6,7 @@ noise and short tracking losses), runs qsr -> filter -> intervals -> graph -> co
 and prints the frames per second (median of a few repeats) per stage and in all, and the
 distribution of intervals, arcs and paths per document. It prints; it asserts nothing.
 
-    .venv/bin/python benchmarks/encode_core.py [--frames 2000] [--documents 20] [--repeats 5]
+    python -m benchmarks.encode_core [--frames 2000] [--documents 20] [--repeats 5]
 """
 
 from __future__ import annotations

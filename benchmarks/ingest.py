@@ -8,7 +8,7 @@
 Goals (issue 4): at least 60,000 skeleton messages per second per core, and ``awh ingest`` no
 slower than 1.5 times the bare iteration. Prints medians over repeats; asserts nothing.
 
-    python benchmarks/ingest.py [--messages 100000] [--repeats 3]
+    python -m benchmarks.ingest [--messages 100000] [--repeats 3]
 """
 
 from __future__ import annotations

@@ -75,13 +75,18 @@ def _robots(poses: pa.Table, states: pa.Table) -> dict[str, RobotTrack]:
 
 
 def _annotations(warehouse: Warehouse) -> list[Annotation]:
-    found = []
+    """Every annotation with a time span, once: the same segment from two sources (a Leeds
+    folder's labels.txt and a ground-truth CSV beside it) counts once."""
+    found: dict[tuple, Annotation] = {}
     for day in warehouse.partitions("annotations"):
-        for r in warehouse.read_partition("annotations", day).to_pylist():
-            if r["start_ns"] is not None and r["end_ns"] is not None:
-                found.append(Annotation(r["annotation_id"], r["uuid"], r["label"], r["start_ns"],
-                                        r["end_ns"]))
-    return found
+        rows = warehouse.read_partition("annotations", day).sort_by("annotation_id").to_pylist()
+        for r in rows:
+            if r["start_ns"] is None or r["end_ns"] is None:
+                continue
+            key = (r["uuid"], r["label"], r["start_ns"], r["end_ns"])
+            found.setdefault(key, Annotation(r["annotation_id"], r["uuid"], r["label"],
+                                             r["start_ns"], r["end_ns"]))
+    return sorted(found.values(), key=lambda a: a.annotation_id)
 
 
 def _ts(ns: np.ndarray) -> pa.Array:

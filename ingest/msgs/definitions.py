@@ -29,6 +29,8 @@ from typing import TYPE_CHECKING
 
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from warehouse.tables import JOINT_NAMES as TABLE_JOINT_NAMES
+
 if TYPE_CHECKING:
     from rosbags.typesys.store import Typestore
 
@@ -41,23 +43,7 @@ SKELETON_MESSAGE_ROS1 = "skeleton_tracker/skeleton_message"
 JOINT_MESSAGE_ROS1 = "skeleton_tracker/joint_message"
 
 #: The 15 OpenNI joints, in the order the tracker publishes them.
-JOINT_NAMES: tuple[str, ...] = (
-    "head",
-    "neck",
-    "torso",
-    "left_shoulder",
-    "left_elbow",
-    "left_hand",
-    "right_shoulder",
-    "right_elbow",
-    "right_hand",
-    "left_hip",
-    "left_knee",
-    "left_foot",
-    "right_hip",
-    "right_knee",
-    "right_foot",
-)
+JOINT_NAMES: tuple[str, ...] = TABLE_JOINT_NAMES
 
 # .msg file stem -> the message's base name in the package.
 _FILES: dict[str, str] = {

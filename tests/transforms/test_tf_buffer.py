@@ -71,3 +71,21 @@ def test_robot_formula_matches_an_equivalent_tf_chain() -> None:
     ahead = robot_camera_to_map(np.array([[[0.0, 0.0, 2.0]]]), np.zeros((1, 3)),
                                 [[0, 0, 0, 1]], [0.0], [0.3], 1.66)
     assert ahead[0, 0, 2] < 1.66
+
+
+def test_observation_outside_the_buffer_fails_with_the_reason(buffer) -> None:
+    from transforms.observations import Frames, ObservationSpans
+    from transforms.poses import map_poses
+
+    n = 4
+    frames = Frames(
+        file_id=np.array(["f"] * n, object), uuid=np.array(["u"] * n, object),
+        frame_id=np.array(["camera"] * n, object), log_time_ns=np.arange(n, dtype=np.int64),
+        stamp_ns=np.array([2, 4, 9, 12], np.int64), camera=np.zeros((n, 15, 3)),
+        confidence=np.ones((n, 15), np.float32))
+    spans = ObservationSpans(np.array([0, 2]), np.array([2, 4]), np.array(["a", "b"], object))
+    placed = map_poses(frames, spans, {"f": buffer}, {}, 1.66)
+    assert placed.error[0] is None
+    assert "not at 12 ns" in placed.error[1]
+    assert np.isfinite(placed.xyz[:2]).all() and np.isnan(placed.xyz[2:]).all()
+    np.testing.assert_allclose(placed.robot_xy[0], [2.0, 0.0])

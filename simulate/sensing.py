@@ -1,0 +1,282 @@
+"""What the robot's skeleton tracker reports: visibility, tracking, noise and its known failures.
+
+An OpenNI-like tracker on an Xtion-like camera (:class:`simulate.geometry.CameraModel`):
+
+- a joint is seen when it is in the frustum and depth range and no furniture, object or other
+  person is in the way; unseen joints are reported with confidence 0 (and a poor guess of a
+  position), hands hidden behind the person's own body with confidence 0.5;
+- a person is tracked while the torso and most joints are seen; the track starts a few frames
+  after the person appears, survives short drop-outs (about 1 s), and is otherwise lost, also at
+  random now and then; a person seen again gets a new uuid;
+- positions get depth-dependent noise that is correlated in time (the tracker smooths), rare
+  outliers, and left/right swaps while a person faces away (the tracker assumes a frontal
+  person).
+
+Only frames the logger keeps are simulated (every ``log_every``-th frame of the 30 Hz camera).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import lfilter
+
+from simulate.body import J
+from simulate.geometry import CameraModel, CameraPose, segment_hits_boxes
+
+
+def _mirror(name: str) -> str:
+    if name.startswith("left_"):
+        return "right_" + name[5:]
+    if name.startswith("right_"):
+        return "left_" + name[6:]
+    return name
+
+
+#: Joint index -> index of its left/right mirror (itself for head, neck, torso).
+_SWAP = np.array([J[_mirror(name)] for name in J])
+_HANDS_ARMS = np.array([J["left_hand"], J["right_hand"], J["left_elbow"], J["right_elbow"]])
+
+DETECT_FRAMES = 3  # logged frames a person must be seen before a track starts
+MIN_TRACK_FRAMES = 10  # the logger drops shorter tracks (people glimpsed in passing)
+DROPOUT_S = 4.0  # a track survives this long unseen (OpenNI keeps a lost user a while)
+RANDOM_LOSS_S = 900.0  # mean tracked time between spontaneous track losses
+OUTLIER_RATE = 0.004  # per joint and frame
+SWAP_PROB = 0.85  # chance a facing-away stretch is reported mirrored
+
+
+@dataclass
+class PersonFrames:
+    """A person's simulated body at logged frames.
+
+    Attributes
+    ----------
+    person_id : int
+    frame : ndarray of int, shape (n,)
+        Logged-frame indices (frame m is at ``m * log_period`` seconds after midnight).
+    joints : ndarray of shape (n, 15, 3)
+        True map positions, metres.
+    heading : ndarray of shape (n,)
+        Direction the person faces, radians.
+    """
+
+    person_id: int
+    frame: np.ndarray
+    joints: np.ndarray
+    heading: np.ndarray
+
+
+@dataclass
+class Track:
+    """One tracked observation: what the skeleton topic carries for one uuid.
+
+    Attributes
+    ----------
+    uuid : str
+        32 hex digits.
+    user_id : int
+        The tracker's small user number.
+    person_id : int
+        Ground truth: who it is.
+    session : int
+        Index of the robot's session (waypoint visit) it happened in.
+    frame : ndarray of int, shape (n,)
+        Logged-frame indices.
+    cam : ndarray of shape (n, 15, 3)
+        Reported joint positions, camera optical frame, metres.
+    conf : ndarray of float32, shape (n, 15)
+        Reported confidences (0, 0.5 or 1).
+    truth : ndarray of shape (n, 15, 3)
+        True map positions of the joints as reported (after any left/right swap), metres.
+    """
+
+    uuid: str
+    user_id: int
+    person_id: int
+    session: int
+    frame: np.ndarray
+    cam: np.ndarray
+    conf: np.ndarray
+    truth: np.ndarray
+
+
+def _person_occlusion(cam_xyz: np.ndarray, joints: np.ndarray, others: list[np.ndarray]
+                      ) -> np.ndarray:
+    """Joints hidden behind other people, modelled as vertical cylinders (r 0.2 m).
+
+    Parameters
+    ----------
+    cam_xyz : ndarray of shape (3,)
+        Camera origin, map frame.
+    joints : ndarray of shape (n, 15, 3)
+        The person's joints, map frame.
+    others : list of ndarray of shape (n, 15, 3)
+        Other people at the same frames (NaN where absent).
+    """
+    hidden = np.zeros(joints.shape[:2], dtype=bool)
+    d = joints[..., :2] - cam_xyz[:2]
+    dd = np.maximum(np.sum(d * d, axis=-1), 1e-9)
+    for other in others:
+        axis = other[:, None, 2, :2]  # torso
+        top = other[:, None, 0, 2] + 0.12
+        s = np.sum((axis - cam_xyz[:2]) * d, axis=-1) / dd
+        closest = cam_xyz[:2] + np.clip(s, 0, 1)[..., None] * d
+        dist = np.linalg.norm(closest - axis, axis=-1)
+        z = cam_xyz[2] + s * (joints[..., 2] - cam_xyz[2])
+        with np.errstate(invalid="ignore"):
+            hidden |= (dist < 0.2) & (s > 0) & (s < 0.95) & (z < top) & (z > 0)
+    return hidden
+
+
+def _self_occlusion(cam_xyz: np.ndarray, joints: np.ndarray) -> np.ndarray:
+    """Hands and elbows hidden behind the person's own trunk, shape (n, 4)."""
+    trunk = joints[:, None, J["torso"], :2]
+    arm = joints[:, _HANDS_ARMS, :2]
+    d = arm - cam_xyz[:2]
+    s = np.sum((trunk - cam_xyz[:2]) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-9)
+    closest = cam_xyz[:2] + np.clip(s, 0, 1)[..., None] * d
+    return (np.linalg.norm(closest - trunk, axis=-1) < 0.14) & (s > 0) & (s < 0.97)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Half-open index runs [a, b) where ``mask`` is true."""
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
+def _ar1_noise(rng: np.random.Generator, shape: tuple[int, ...], rho: float) -> np.ndarray:
+    """Unit-variance AR(1) noise along axis 0 (stationary from the first frame)."""
+    e = rng.standard_normal(shape)
+    e[0] /= np.sqrt(1 - rho * rho)  # start in the stationary distribution
+    return lfilter([np.sqrt(1 - rho * rho)], [1.0, -rho], e, axis=0)
+
+
+def sense_session(
+    people: list[PersonFrames],
+    camera: CameraPose,
+    frames: tuple[int, int],
+    model: CameraModel,
+    occluders: tuple[np.ndarray, np.ndarray],
+    log_period: float,
+    session: int,
+    rng: np.random.Generator,
+    next_user_id: int,
+) -> list[Track]:
+    """The tracks of one observation session.
+
+    Parameters
+    ----------
+    people : list of PersonFrames
+        Everyone in the room on that day.
+    camera : CameraPose
+        The (static) camera during the session.
+    frames : tuple of (int, int)
+        Logged frames ``[first, stop)`` of the session.
+    model : CameraModel
+    occluders : tuple of ndarray of shape (b, 3)
+        Corners of boxes that hide people.
+    log_period : float
+        Seconds between logged frames.
+    session : int
+        Session index, stored in the tracks.
+    rng : numpy Generator
+    next_user_id : int
+        The tracker's next user number.
+
+    Returns
+    -------
+    list of Track
+    """
+    f0, f1 = frames
+    present = [p for p in people if p.frame[0] < f1 and p.frame[-1] >= f0]
+    if not present:
+        return []
+    lo_f = max(f0, min(int(p.frame[0]) for p in present))
+    hi_f = min(f1, max(int(p.frame[-1]) for p in present) + 1)
+    span = hi_f - lo_f
+    # Everyone's joints on a common frame axis, NaN where absent (for person occlusion).
+    grid = np.full((len(present), span, 15, 3), np.nan)
+    for i, p in enumerate(present):
+        sel = (p.frame >= lo_f) & (p.frame < hi_f)
+        grid[i, p.frame[sel] - lo_f] = p.joints[sel]
+    origin = camera.origin
+    tracks: list[Track] = []
+    for i, p in enumerate(present):
+        sel = (p.frame >= lo_f) & (p.frame < hi_f)
+        fr = p.frame[sel]
+        joints = p.joints[sel]
+        cam = camera.to_camera(joints)
+        seen = model.in_view(cam)
+        # Only joints in the frustum can be hidden: cast rays for those alone.
+        flat = seen.reshape(-1)
+        flat[flat] = ~segment_hits_boxes(origin, joints.reshape(-1, 3)[flat], *occluders)
+        others = [grid[k, fr - lo_f] for k in range(len(present)) if k != i]
+        seen &= ~_person_occlusion(origin, joints, others)
+        selfocc = _self_occlusion(origin, joints)
+        detectable = seen[:, J["torso"]] & (seen.sum(axis=1) >= 8)
+        heading = p.heading[sel]
+        for a, b in _track_spans(detectable, log_period, rng):
+            tracks.append(_report(p.person_id, session, fr[a:b], joints[a:b], cam[a:b],
+                                  seen[a:b], selfocc[a:b], heading[a:b], camera, model, rng,
+                                  next_user_id + len(tracks)))
+    return tracks
+
+
+def _track_spans(detectable: np.ndarray, log_period: float, rng: np.random.Generator
+                 ) -> list[tuple[int, int]]:
+    """Frame spans [a, b) the tracker keeps a person, from a per-frame detectability mask."""
+    gap = max(1, round(DROPOUT_S / log_period))
+    spans: list[tuple[int, int]] = []
+    runs = [r for r in _runs(detectable) if r[1] - r[0] >= 1]
+    # Merge runs separated by short drop-outs.
+    merged: list[list[int]] = []
+    for a, b in runs:
+        if merged and a - merged[-1][1] <= gap:
+            merged[-1][1] = b
+        else:
+            merged.append([a, b])
+    p_loss = log_period / RANDOM_LOSS_S
+    for a, b in merged:
+        a += DETECT_FRAMES
+        while b - a >= MIN_TRACK_FRAMES:
+            loss = rng.geometric(p_loss)
+            if a + loss >= b:
+                spans.append((a, b))
+                break
+            if loss >= MIN_TRACK_FRAMES:
+                spans.append((a, a + loss))
+            a += loss + int(rng.integers(4, 12))  # re-detection takes 1 to 3 s
+    return spans
+
+
+def _report(person_id: int, session: int, frame: np.ndarray, joints: np.ndarray, cam: np.ndarray,
+            seen: np.ndarray, selfocc: np.ndarray, heading: np.ndarray, camera: CameraPose,
+            model: CameraModel, rng: np.random.Generator, user_id: int) -> Track:
+    """Noise, outliers, swaps and confidences for one track."""
+    n = len(frame)
+    conf = np.where(seen, 1.0, 0.0).astype(np.float32)
+    arm_conf = conf[:, _HANDS_ARMS]
+    arm_conf[selfocc & seen[:, _HANDS_ARMS]] = 0.5
+    conf[:, _HANDS_ARMS] = arm_conf
+    z = np.maximum(cam[..., 2], 0.3)
+    # Skeleton fitting is noisier than a depth pixel: a floor of 1 cm plus 1.5x the depth noise.
+    sig_depth = 0.01 + 1.5 * CameraModel.depth_sigma(z)
+    sig_lat = 0.008 + 0.003 * z
+    noise = _ar1_noise(rng, (n, 15, 3), 0.6)
+    noise *= np.stack([sig_lat, sig_lat, sig_depth], -1)
+    noise *= np.where(conf < 1.0, 4.0, 1.0)[..., None]  # guesses are poor
+    out = cam + noise
+    outlier = rng.random((n, 15)) < OUTLIER_RATE
+    out[outlier] += rng.normal(0.0, 0.3, (int(outlier.sum()), 3))
+    truth = joints.copy()
+    # Facing away: the direction faced points away from the camera.
+    to_cam = np.arctan2(camera.y - joints[:, J["torso"], 1], camera.x - joints[:, J["torso"], 0])
+    away = np.cos(heading - to_cam) < -0.35
+    for a, b in _runs(away):
+        if rng.random() < SWAP_PROB:
+            out[a:b] = out[a:b][:, _SWAP]
+            conf[a:b] = conf[a:b][:, _SWAP]
+            truth[a:b] = truth[a:b][:, _SWAP]
+    uuid = rng.bytes(16).hex()
+    return Track(uuid, int(user_id % 15 + 1), person_id, session, frame, out, conf, truth)

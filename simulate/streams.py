@@ -1,0 +1,167 @@
+"""A robot-day as serialised message streams: topics, types, stamps and payloads.
+
+The same streams feed every container format (MCAP, rosbag2, rosbag1); only the wire format
+(CDR or ROS 1) differs. Topics and frames (DESIGN §5):
+
+========================================  ===============================  ========================
+topic                                     type (ROS 2 name)                rate
+========================================  ===============================  ========================
+``/skeleton_data/incremental``            skeleton_tracker/msg/Skeleton    every logged frame
+``/tf``                                   tf2_msgs/msg/TFMessage           1 Hz static, 5 Hz moving
+``/tf_static``                            tf2_msgs/msg/TFMessage           once, at the start
+``/robot_pose``                           geometry_msgs/msg/PoseStamped    as /tf
+``/ptu/state``                            sensor_msgs/msg/JointState       as /tf
+``/head_xtion/depth_registered/points``   sensor_msgs/msg/PointCloud2      the morning sweep views
+========================================  ===============================  ========================
+
+The tf tree is ``map -> base_link -> ptu_base_link -> ptu_pan_link -> ptu_tilt_link ->
+head_xtion_link -> head_xtion_depth_optical_frame``; ``base_link -> ptu_base_link`` lifts by
+1.66 m and the pan and tilt rotate about z and y at that point, so the tree equals DESIGN §5's
+formula ``map = Rz(yaw + pan) Ry(tilt) p + (x, y, 1.66)`` exactly (the floor is flat: no pitch).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ingest.msgs.definitions import JOINT_NAMES, SKELETON_ROS2
+from simulate.day import DayResult, RobotRecording
+from simulate.encoding import (
+    encode_point_cloud,
+    encode_rows,
+    encode_skeletons,
+    encode_tf,
+    joint_state_layout,
+    pose_stamped_layout,
+    skeleton_layout,
+    tf_layout,
+)
+from simulate.geometry import CAMERA_HEIGHT, OPTICAL_QUATERNION, quat_y, quat_z
+from simulate.sweeps import pack_rgb
+
+MAP, BASE, PTU_BASE = "map", "base_link", "ptu_base_link"
+PAN, TILT, CAMERA, OPTICAL = "ptu_pan_link", "ptu_tilt_link", "head_xtion_link", (
+    "head_xtion_depth_optical_frame")
+SKELETON_TOPIC = "/skeleton_data/incremental"
+TF_TOPIC, TF_STATIC_TOPIC = "/tf", "/tf_static"
+ROBOT_POSE_TOPIC, PTU_TOPIC = "/robot_pose", "/ptu/state"
+CLOUD_TOPIC = "/head_xtion/depth_registered/points"
+PTU_JOINTS = ("ptu_pan", "ptu_tilt")
+
+_DYNAMIC = ((MAP, BASE), (PTU_BASE, PAN), (PAN, TILT))
+_STATIC = ((BASE, PTU_BASE), (TILT, CAMERA), (CAMERA, OPTICAL))
+
+
+@dataclass
+class Stream:
+    """Serialised messages of one topic.
+
+    Attributes
+    ----------
+    topic : str
+    msgtype : str
+        ROS 2 type name (``pkg/msg/Name``; rosbags uses it for ROS 1 as well).
+    log_ns : ndarray of int64, shape (n,)
+        Log times, nanoseconds since the epoch (equal to the header stamps).
+    payloads : list of bytes
+        One serialised message each.
+    """
+
+    topic: str
+    msgtype: str
+    log_ns: np.ndarray
+    payloads: list[bytes]
+
+
+def _rows_to_bytes(rows: np.ndarray) -> list[bytes]:
+    return [r.tobytes() for r in rows]
+
+
+def static_transforms() -> np.ndarray:
+    """The three static transforms (translation xyz, rotation xyzw), shape (1, 3, 7)."""
+    out = np.zeros((1, 3, 7))
+    out[0, :, 6] = 1.0
+    out[0, 0, 2] = CAMERA_HEIGHT
+    out[0, 2, 3:] = OPTICAL_QUATERNION
+    return out
+
+
+def dynamic_transforms(state: np.ndarray) -> np.ndarray:
+    """The dynamic transforms from robot states (x, y, yaw, pan, tilt), shape (k, 3, 7)."""
+    k = len(state)
+    out = np.zeros((k, 3, 7))
+    out[:, 0, 0], out[:, 0, 1] = state[:, 0], state[:, 1]
+    out[:, 0, 3:] = quat_z(state[:, 2])
+    out[:, 1, 3:] = quat_z(state[:, 3])
+    out[:, 2, 3:] = quat_y(state[:, 4])
+    return out
+
+
+def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool) -> list[Stream]:
+    """Every topic of one robot-day, serialised (CDR when ``cdr``, else ROS 1).
+
+    Parameters
+    ----------
+    day : DayResult
+    rec : RobotRecording
+    cdr : bool
+
+    Returns
+    -------
+    list of Stream
+        In a fixed topic order (the tie-break when stamps are equal).
+    """
+    state_ns = day.midnight_ns + np.round(rec.day.state_t * 1e9).astype(np.int64)
+    state = rec.day.state
+    streams = []
+    lay = tf_layout(cdr, _STATIC)
+    streams.append(Stream(TF_STATIC_TOPIC, "tf2_msgs/msg/TFMessage", state_ns[:1],
+                          _rows_to_bytes(encode_tf(lay, state_ns[:1], static_transforms()))))
+    lay = tf_layout(cdr, _DYNAMIC)
+    streams.append(Stream(TF_TOPIC, "tf2_msgs/msg/TFMessage", state_ns,
+                          _rows_to_bytes(encode_tf(lay, state_ns, dynamic_transforms(state)))))
+    pose = np.zeros((len(state), 7))
+    pose[:, :2] = state[:, :2]
+    pose[:, 3:] = quat_z(state[:, 2])
+    lay = pose_stamped_layout(cdr, MAP)
+    streams.append(Stream(ROBOT_POSE_TOPIC, "geometry_msgs/msg/PoseStamped", state_ns,
+                          _rows_to_bytes(encode_rows(lay, state_ns, pose=pose))))
+    ptu = state[:, 3:5]
+    dt = np.maximum(np.diff(rec.day.state_t), 1e-3)[:, None]
+    velocity = np.vstack([np.diff(ptu, axis=0) / dt, np.zeros((1, 2))])
+    lay = joint_state_layout(cdr, PTU_JOINTS)
+    streams.append(Stream(PTU_TOPIC, "sensor_msgs/msg/JointState", state_ns, _rows_to_bytes(
+        encode_rows(lay, state_ns, position=ptu, velocity=velocity))))
+    streams.append(skeleton_stream(day, rec, cdr))
+    if rec.clouds:
+        cloud_ns = day.midnight_ns + np.round(np.array([c.t for c in rec.clouds]) * 1e9).astype(
+            np.int64)
+        payloads = [encode_point_cloud(cdr, OPTICAL, int(ns), c.xyz, pack_rgb(c.rgb))
+                    for ns, c in zip(cloud_ns, rec.clouds, strict=True)]
+        streams.append(Stream(CLOUD_TOPIC, "sensor_msgs/msg/PointCloud2", cloud_ns, payloads))
+    return streams
+
+
+def skeleton_stream(day: DayResult, rec: RobotRecording, cdr: bool) -> Stream:
+    """The skeleton topic of a robot-day: every track's frames, in time order."""
+    lay = skeleton_layout(cdr, OPTICAL, JOINT_NAMES)
+    times, payloads = [], []
+    for tr in rec.tracks:
+        ns = day.stamp_ns(tr.frame)
+        times.append(ns)
+        payloads.extend(_rows_to_bytes(encode_skeletons(lay, ns, tr.uuid, tr.user_id, tr.cam,
+                                                        tr.conf)))
+    log_ns = np.concatenate(times) if times else np.zeros(0, dtype=np.int64)
+    order = np.argsort(log_ns, kind="stable")
+    return Stream(SKELETON_TOPIC, SKELETON_ROS2, log_ns[order], [payloads[i] for i in order])
+
+
+def merged(streams: list[Stream]) -> list[tuple[int, int, bytes]]:
+    """All messages in log-time order as (stream index, log_ns, payload); ties by stream."""
+    idx = np.concatenate([np.full(len(s.log_ns), i) for i, s in enumerate(streams)])
+    t = np.concatenate([s.log_ns for s in streams])
+    pos = np.concatenate([np.arange(len(s.log_ns)) for s in streams])
+    order = np.lexsort((pos, idx, t))
+    return [(int(idx[o]), int(t[o]), streams[idx[o]].payloads[pos[o]]) for o in order]
