@@ -12,6 +12,7 @@ Sources without tf (the Leeds dataset) carry the robot pose and the pan-tilt sta
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,7 +93,12 @@ class _Edge:
         knots = self.stamps.astype(np.float64)
         translation = np.stack([np.interp(t, knots, self.translations[:, k]) for k in range(3)],
                                axis=1)
-        return Rigid(Slerp(knots, self.rotations)(t), translation)
+        return Rigid(self._slerp(t), translation)
+
+    @functools.cached_property
+    def _slerp(self) -> Slerp:
+        # Built once per edge: a day's edge has tens of thousands of knots.
+        return Slerp(self.stamps.astype(np.float64), self.rotations)
 
 
 def _constant(rotation: Rotation, translation: NDArray[np.float64], n: int) -> Rigid:
