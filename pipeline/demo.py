@@ -32,7 +32,7 @@ EXAMPLE_QUERIES = (
      "SELECT hour(o.start_time) AS hour, i.object, count(*) AS touches "
      "FROM qsr_intervals i JOIN documents d USING (doc_id) JOIN observations o USING (obs_id) "
      "WHERE i.graph = 'map' AND i.value LIKE 'touch|%' AND d.segmentation = 'whole' "
-     "GROUP BY ALL QUALIFY row_number() OVER (PARTITION BY hour ORDER BY touches DESC) = 1 "
+     "GROUP BY 1, 2 QUALIFY row_number() OVER (PARTITION BY hour ORDER BY touches DESC) = 1 "
      "ORDER BY hour"),
     ("The most frequent codewords of the week",
      "SELECT c.text, sum(n.count) AS occurrences, count(DISTINCT n.doc_id) AS documents "
