@@ -25,6 +25,7 @@ import numpy as np
 import pyarrow.compute as pc
 
 from pipeline.config import Config, graph_path_params, qsr_params
+from pipeline.executor import ExecutorSpec
 from pipeline.ingest import run_ingest
 from pipeline.objects import import_manual_objects, key_objects_for
 from pipeline.transform import run_transform
@@ -68,7 +69,7 @@ def main() -> None:
             print(f"simulated the default week in {time.perf_counter() - start:.0f} s")
         warehouse = init_warehouse(Path(tmp) / "wh", config).warehouse
         with stage_run(warehouse, "ingest") as run:
-            run_ingest(run, config, [logs], workers=1)
+            run_ingest(run, config, [logs], executor=ExecutorSpec(workers=1))
         with stage_run(warehouse, "objects_import") as run:
             import_manual_objects(run, logs / "ground_truth" / "key_objects.yaml",
                                   warehouse.partitions("skeleton_joints")[0])

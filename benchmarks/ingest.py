@@ -26,6 +26,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from ingest.msgs.definitions import JOINT_NAMES, ros2_schema_text, ros2_typestore
 from pipeline.config import Config
+from pipeline.executor import ExecutorSpec
 from pipeline.ingest import run_ingest
 from pipeline.workspace import init_warehouse, stage_run
 
@@ -93,7 +94,7 @@ def awh_ingest(path: Path, workdir: Path) -> tuple[float, int]:
     warehouse = init_warehouse(root / "wh", Config()).warehouse
     with stage_run(warehouse, "ingest", refresh_catalog=False) as run:
         start = time.perf_counter()
-        summary = run_ingest(run, Config(), [path], workers=1)
+        summary = run_ingest(run, Config(), [path], executor=ExecutorSpec(workers=1))
         seconds = time.perf_counter() - start
     return seconds, summary.outcomes[0].messages
 

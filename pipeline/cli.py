@@ -126,21 +126,39 @@ def catalog(state: CliState) -> None:
                f"empty tables for {len(summary.empty_tables)} without data yet")
 
 
+def executor_options(command):
+    """``--executor``, ``--scheduler`` and ``--workers``, shared by the commands that fan out."""
+    command = click.option("--scheduler", metavar="ADDRESS", default=None,
+                           help="Dask scheduler address (default: a local cluster).")(command)
+    command = click.option("--executor", "executor_kind", type=click.Choice(["local", "dask"]),
+                           default="local", show_default=True,
+                           help="Where per-source and per-document work runs.")(command)
+    return click.option("--workers", "-j", type=click.IntRange(min=0), default=0,
+                        help="Worker processes (0: one per core).")(command)
+
+
+def _executor_spec(kind: str, workers: int, scheduler: str | None):
+    from pipeline.executor import ExecutorSpec
+
+    return ExecutorSpec(kind=kind, workers=workers, scheduler=scheduler)
+
+
 @cli.command()
 @click.argument("paths", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--workers", "-j", type=click.IntRange(min=0), default=0,
-              help="Worker processes (default: ingest.workers, 0 = one per core).")
 @click.option("--force", is_flag=True, help="Read sources again even if already ingested.")
+@executor_options
 @pass_state
-def ingest(state: CliState, paths: tuple[Path, ...], workers: int, force: bool) -> None:
+def ingest(state: CliState, paths: tuple[Path, ...], force: bool, workers: int,
+           executor_kind: str, scheduler: str | None) -> None:
     """Ingest robot logs (MCAP, ROS 1 bags, rosbag2 folders, Leeds folders) under PATHS."""
     from pipeline.errors import PipelineError
     from pipeline.ingest import run_ingest
     from pipeline.workspace import open_warehouse, stage_run
 
     warehouse, config_ = open_warehouse(state.root)
+    spec = _executor_spec(executor_kind, workers or config_.ingest.workers, scheduler)
     with stage_run(warehouse, "ingest") as run:
-        summary = run_ingest(run, config_, list(paths), workers=workers, force=force)
+        summary = run_ingest(run, config_, list(paths), executor=spec, force=force)
     for outcome in summary.outcomes:
         if outcome.status != "ok":
             click.echo(f"  {outcome.status:<8} {outcome.path}: {outcome.error}")
@@ -207,15 +225,18 @@ def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
 
 @cli.command()
 @click.option("--date", "date", callback=_date, required=True, help="Partition, YYYY-MM-DD.")
+@executor_options
 @pass_state
-def transform(state: CliState, date) -> None:
+def transform(state: CliState, date, workers: int, executor_kind: str,
+              scheduler: str | None) -> None:
     """Observations, map poses, documents, QSR intervals and codewords of one date."""
     from pipeline.transform import run_transform
     from pipeline.workspace import open_warehouse, stage_run
 
     warehouse, config_ = open_warehouse(state.root)
+    spec = _executor_spec(executor_kind, workers, scheduler)
     with stage_run(warehouse, "transform", date) as run:
-        summary = run_transform(run, config_, date)
+        summary = run_transform(run, config_, date, executor=spec)
     docs = ", ".join(f"{n} {kind}" for kind, n in sorted(summary.documents.items()))
     click.echo(f"transformed {date}: {summary.observations} observations "
                f"({summary.failed_observations} failed), {summary.frames:,} frames, "
@@ -225,9 +246,48 @@ def transform(state: CliState, date) -> None:
         click.echo(f"  {table:<16} {rows:>12,} rows")
 
 
-@cli.group()
-def objects() -> None:
-    """Key objects: import the manual set."""
+@cli.group(invoke_without_command=True)
+@click.option("--date", "date", callback=_date, default=None,
+              help="Learn the key objects of this date, YYYY-MM-DD.")
+@click.option("--evaluate", "evaluate_file", type=click.Path(path_type=Path), metavar="FILE",
+              default=None, help="Then compare the learned set with this manual file (YAML or "
+              "CSV) and keep the figures in `evaluations`.")
+@click.pass_context
+def objects(ctx: click.Context, date, evaluate_file: Path | None) -> None:
+    """Key objects: learn them (--date D), evaluate them, or import the manual set."""
+    if ctx.invoked_subcommand is not None:
+        if date is not None or evaluate_file is not None:
+            raise click.UsageError("--date and --evaluate belong to `awh objects` itself; "
+                                   "give the subcommand its own options")
+        return
+    if date is None:
+        raise click.UsageError("give --date D to learn the key objects of D, or a subcommand "
+                               "(`awh objects import FILE`)")
+    from pipeline.objects import evaluate_objects, learn_objects
+    from pipeline.workspace import open_warehouse, stage_run
+
+    state: CliState = ctx.obj
+    warehouse, config_ = open_warehouse(state.root)
+    with stage_run(warehouse, "objects", date) as run:
+        summary = learn_objects(run, config_, date)
+        result = evaluate_objects(run, config_, date, evaluate_file) if evaluate_file else None
+    for reason in summary.skipped_clouds:
+        click.echo(f"  skipped: {reason}")
+    if summary.kept_map_of is not None:
+        click.echo(f"no usable sweeps on {date}: kept the learned map of {summary.kept_map_of}")
+    else:
+        click.echo(f"learned key objects of {date}: {summary.clouds} clouds, "
+                   f"{summary.fused_points:,} points ({summary.downsampled_points:,} after the "
+                   f"voxel grid), {summary.planes} planes removed, {summary.candidates} "
+                   f"candidates ({summary.new_ids} new, {summary.carried} carried over), "
+                   f"{summary.kept} kept; {summary.hand_samples:,} hand samples from "
+                   f"{summary.poses_from}; {summary.seconds:.1f} s")
+    if result is not None:
+        error = (f"{result.position_error_m:.3f} m" if result.matched else "n/a")
+        click.echo(f"evaluated against {evaluate_file}: {result.matched} of "
+                   f"{result.n_reference} matched within {config_.objects.evaluation_radius_m} "
+                   f"m; precision {result.precision:.2f}, recall {result.recall:.2f}, mean "
+                   f"position error {error}")
 
 
 @objects.command("import")

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import datetime as dt
 import logging
-import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,6 +20,7 @@ import pyarrow as pa
 from ingest.api import IngestOptions, SourceResult, finish, read_source
 from ingest.sources import Source, discover, file_id_of
 from pipeline.config import Config
+from pipeline.executor import ExecutorSpec, open_executor
 from pipeline.progress import StageProgress
 from pipeline.workspace import StageRun
 from warehouse.lake import Warehouse
@@ -91,10 +90,6 @@ def _skip_reason(path: str, earlier_path: str, earlier_status: str) -> str:
     return f"already ingested{where} ({earlier_status}); --force reads it again"
 
 
-def _hash(source: Source) -> tuple[str, int]:
-    return source.sha256(), source.size()
-
-
 def ingest_source(root: str, source: Source, sha256: str, options: IngestOptions) -> SourceOutcome:
     """Read one source and write its bronze files; runs in a worker process."""
     warehouse = Warehouse(root)
@@ -134,17 +129,29 @@ def _write_by_date(warehouse: Warehouse, table_name: str, file_id: str, table: p
     return table.num_rows
 
 
-def run_ingest(run: StageRun, config: Config, paths: list[Path], workers: int = 0,
-               force: bool = False) -> IngestSummary:
-    """Ingest every source under ``paths`` into ``run.warehouse`` (which the caller holds)."""
+def _hash_task(source: Source) -> tuple[str, int]:
+    return source.sha256(), source.size()
+
+
+def _ingest_task(task: tuple[str, Source, str, IngestOptions]) -> SourceOutcome:
+    return ingest_source(*task)
+
+
+def run_ingest(run: StageRun, config: Config, paths: list[Path],
+               executor: ExecutorSpec | None = None, force: bool = False) -> IngestSummary:
+    """Ingest every source under ``paths`` into ``run.warehouse`` (which the caller holds).
+
+    Sources are hashed and read in parallel on ``executor`` (default: local, one process per
+    core or ``ingest.workers``); the tables do not depend on which executor ran.
+    """
     warehouse = run.warehouse
     options = ingest_options(config)
     sources = discover(paths)
-    workers = workers or config.ingest.workers or os.cpu_count() or 1
+    spec = executor or ExecutorSpec(workers=config.ingest.workers)
     summary = IngestSummary()
     known = {} if force else ingested_hashes(warehouse)
-    with ProcessPoolExecutor(max_workers=min(workers, max(len(sources), 1))) as pool:
-        hashes = list(pool.map(_hash, sources)) if workers > 1 else [_hash(s) for s in sources]
+    with open_executor(spec, tasks=len(sources)) as pool:
+        hashes = list(pool.imap(_hash_task, sources))
         todo: list[tuple[Source, str]] = []
         for source, (sha256, size) in zip(sources, hashes, strict=True):
             earlier = known.get(sha256)
@@ -158,13 +165,8 @@ def run_ingest(run: StageRun, config: Config, paths: list[Path], workers: int = 
         run.input_fingerprint = fingerprint(sorted(sha for _, sha in todo), options.time_zone)
         done_bytes = 0
         with StageProgress("ingest", len(todo), "sources") as progress:
-            if workers > 1 and len(todo) > 1:
-                futures = [pool.submit(ingest_source, str(warehouse.root), s, sha, options)
-                           for s, sha in todo]
-                results = (f.result() for f in futures)
-            else:
-                results = (ingest_source(str(warehouse.root), s, sha, options) for s, sha in todo)
-            for outcome in results:
+            tasks = [(str(warehouse.root), source, sha, options) for source, sha in todo]
+            for outcome in pool.imap(_ingest_task, tasks):
                 summary.outcomes.append(outcome)
                 for table, n in outcome.rows.items():
                     run.wrote(table, n)
@@ -172,5 +174,5 @@ def run_ingest(run: StageRun, config: Config, paths: list[Path], workers: int = 
                 rate = done_bytes / 1e6 / max(progress.elapsed_s, 1e-9)
                 progress.advance(detail=f"{summary_messages(summary):,} messages, "
                                         f"{rate:.1f} MB/s")
-        summary.seconds = progress.elapsed_s
+            summary.seconds = progress.elapsed_s
     return summary

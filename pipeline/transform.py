@@ -18,12 +18,15 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from pipeline.config import Config, graph_path_params, qsr_params
+from pipeline.executor import ExecutorSpec, open_executor
 from pipeline.objects import key_objects_for
 from pipeline.progress import StageProgress
 from pipeline.workspace import StageRun
+from transforms.codewords import DocumentCodewords, GraphPathParams
 from transforms.documents import Annotation, Document, observation_documents
-from transforms.encoding import encode_document
+from transforms.encoding import IntervalTable, encode_document
 from transforms.observations import Frames, ObservationSpans, pivot_frames, split_observations
+from transforms.params import QSRParams
 from transforms.poses import MapPoses, RobotTrack, map_poses, waypoint_name
 from transforms.tf_buffer import TransformBuffer
 from warehouse.lake import Warehouse
@@ -156,8 +159,40 @@ def _earlier_codewords(warehouse: Warehouse, date: dt.date) -> np.ndarray:
     return np.concatenate(ids) if ids else np.zeros(0, np.int64)
 
 
-def run_transform(run: StageRun, config: Config, date: dt.date) -> TransformSummary:
-    """Compute and write every silver partition of ``date``."""
+@dataclass(frozen=True)
+class ObservationTask:
+    """What encoding one observation needs; picklable, so any executor can run it."""
+
+    obs_id: str
+    uuid: str
+    stamps_ns: np.ndarray
+    camera: np.ndarray
+    map_xyz: np.ndarray
+    annotations: list[Annotation]
+    objects: dict[str, np.ndarray]
+    qsr: QSRParams
+    paths: GraphPathParams
+
+
+def encode_observation(task: ObservationTask) -> list[tuple[Document, IntervalTable,
+                                                            DocumentCodewords]]:
+    """Every document of one observation with its intervals and codewords."""
+    encoded = []
+    for doc in observation_documents(task.obs_id, task.uuid, task.stamps_ns, task.annotations):
+        index = doc.frame_index()
+        table, words = encode_document(task.camera[index], task.map_xyz[index], task.objects,
+                                       task.qsr, task.paths)
+        encoded.append((doc, table, words))
+    return encoded
+
+
+def run_transform(run: StageRun, config: Config, date: dt.date,
+                  executor: ExecutorSpec | None = None) -> TransformSummary:
+    """Compute and write every silver partition of ``date``.
+
+    Observations are encoded on ``executor`` (default: serial); the partitions do not depend
+    on which executor ran.
+    """
     warehouse = run.warehouse
     summary = TransformSummary(date)
     qsr, paths = qsr_params(config), graph_path_params(config)
@@ -178,18 +213,21 @@ def run_transform(run: StageRun, config: Config, date: dt.date) -> TransformSumm
          for p in warehouse.partition_files(t, day)],
         sorted(objects), [a.annotation_id for a in annotations], qsr, paths)
 
+    tasks = []
+    for k in np.flatnonzero(ok):
+        start, stop = int(spans.start[k]), int(spans.stop[k])
+        uuid = frames.uuid[start]
+        tasks.append(ObservationTask(
+            spans.obs_id[k], uuid, frames.stamp_ns[start:stop], frames.camera[start:stop],
+            placed.xyz[start:stop], [a for a in annotations if a.uuid == uuid], objects, qsr,
+            paths))
     documents, intervals, edges, counts = [], [], [], []
     codebook: dict[int, tuple[str, int]] = {}
-    with StageProgress(f"transform {date}", int(ok.sum()), "observations") as progress:
-        for k in np.flatnonzero(ok):
-            start, stop = int(spans.start[k]), int(spans.stop[k])
-            stamps = frames.stamp_ns[start:stop]
-            for doc in observation_documents(spans.obs_id[k], frames.uuid[start], stamps,
-                                             annotations):
-                index = start + doc.frame_index()
-                table, words = encode_document(frames.camera[index], placed.xyz[index], objects,
-                                               qsr, paths)
-                documents.append(_document_row(doc, stamps))
+    with StageProgress(f"transform {date}", len(tasks), "observations") as progress, \
+            open_executor(executor or ExecutorSpec(workers=1), tasks=len(tasks)) as pool:
+        for task, encoded in zip(tasks, pool.imap(encode_observation, tasks), strict=True):
+            for doc, table, words in encoded:
+                documents.append(_document_row(doc, task.stamps_ns))
                 n = len(table)
                 intervals.append(pa.table({
                     "doc_id": pa.array([doc.doc_id] * n, pa.string()),

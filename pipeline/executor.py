@@ -1,0 +1,149 @@
+"""Where per-source and per-document work runs: here, in a process pool, or on Dask (§12).
+
+The stages hand an executor a top-level function and a list of inputs; the executor returns the
+outputs in input order, whichever worker produced them, so the tables a stage writes do not
+depend on the executor. Functions and inputs must be picklable.
+
+- ``local`` with 1 worker: serial, in this process (no pickling, easiest to debug);
+- ``local`` with N workers: a ``ProcessPoolExecutor`` of N processes;
+- ``dask``: a ``distributed`` client of the cluster at ``--scheduler ADDRESS``, or of a
+  ``LocalCluster`` of N single-threaded worker processes when no address is given.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from types import TracebackType
+from typing import Any, Protocol
+
+from pipeline.errors import PipelineError
+
+log = logging.getLogger(__name__)
+
+EXECUTORS = ("local", "dask")
+
+
+class ExecutorError(PipelineError):
+    pass
+
+
+@dataclass(frozen=True)
+class ExecutorSpec:
+    """Which executor a command asked for."""
+
+    kind: str = "local"
+    workers: int = 0  # 0: one per core
+    scheduler: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in EXECUTORS:
+            raise ExecutorError(f"unknown executor {self.kind!r}; use local or dask")
+        if self.workers < 0:
+            raise ExecutorError(f"workers = {self.workers} must be >= 0")
+        if self.scheduler and self.kind != "dask":
+            raise ExecutorError("--scheduler needs --executor dask")
+
+    @property
+    def worker_count(self) -> int:
+        return self.workers or os.cpu_count() or 1
+
+
+class Executor(Protocol):
+    def imap(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        """``function(item)`` for each item, yielded in input order."""
+        ...
+
+    def close(self) -> None: ...
+
+
+class SerialExecutor:
+    """Runs everything in this process."""
+
+    def imap(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        for item in items:
+            yield function(item)
+
+    def close(self) -> None:
+        pass
+
+
+class PoolExecutor:
+    """A pool of worker processes, started on first use."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
+
+    def imap(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers)
+        futures = [self._pool.submit(function, item) for item in items]
+        for future in futures:
+            yield future.result()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+
+class DaskExecutor:
+    """A Dask ``distributed`` client: an existing scheduler, or a LocalCluster of processes."""
+
+    def __init__(self, workers: int, scheduler: str | None) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as err:
+            raise ExecutorError("the dask executor needs the dask extra: pip install "
+                                "'activity-warehouse[dask]'") from err
+        self._cluster = None
+        try:
+            if scheduler:
+                self._client = Client(scheduler, timeout=30)
+            else:
+                self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
+                                             processes=True, dashboard_address=None)
+                self._client = Client(self._cluster)
+        except (OSError, TimeoutError) as err:
+            raise ExecutorError(f"cannot reach the Dask scheduler {scheduler!r}: {err}; check "
+                                "the address or leave --scheduler out for a local cluster") \
+                from err
+        log.info("dask executor: %s", self._client)
+
+    def imap(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        futures = self._client.map(function, list(items), pure=False)
+        for future in futures:
+            yield future.result()
+
+    def close(self) -> None:
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+class ManagedExecutor:
+    """An executor as a context manager that closes it."""
+
+    def __init__(self, executor: Executor) -> None:
+        self.executor = executor
+
+    def __enter__(self) -> Executor:
+        return self.executor
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.executor.close()
+
+
+def open_executor(spec: ExecutorSpec, tasks: int | None = None) -> ManagedExecutor:
+    """The executor ``spec`` asks for; serial when there is one worker or at most one task."""
+    if spec.kind == "dask":
+        return ManagedExecutor(DaskExecutor(spec.worker_count, spec.scheduler))
+    workers = spec.worker_count if tasks is None else min(spec.worker_count, tasks)
+    if workers <= 1:
+        return ManagedExecutor(SerialExecutor())
+    return ManagedExecutor(PoolExecutor(workers))
