@@ -246,6 +246,73 @@ def transform(state: CliState, date, workers: int, executor_kind: str,
         click.echo(f"  {table:<16} {rows:>12,} rows")
 
 
+def _night_lines(night) -> list[str]:
+    stages = night.stages
+    lines = [f"night {night.date}:"]
+    if "ingest" in stages:
+        ingest = stages["ingest"]
+        lines.append(f"  ingest     {len(ingest.outcomes)} sources "
+                     f"({ingest.count('ok')} new, {ingest.count('skipped')} already in)")
+    if "transform" in stages:
+        t = stages["transform"]
+        lines.append(f"  transform  {t.observations} observations ({t.failed_observations} "
+                     f"failed), {t.frames:,} frames, {t.codewords:,} codewords "
+                     f"({t.new_codewords:,} new)")
+    if "model" in stages:
+        m = stages["model"]
+        how = "seeded by Gibbs" if m.seeded else (f"+{len(m.added)} -{len(m.removed)} topics, "
+                                                  f"{m.new_codewords:,} new codewords")
+        lines.append(f"  model      {m.documents} documents, {m.topics} topics ({how}), "
+                     f"vocabulary {m.vocabulary:,}")
+        if m.stale_marked:
+            lines.append(f"  stale      later snapshots {', '.join(map(str, m.stale_marked))}: "
+                         f"rerun them with `awh backfill --start {m.stale_marked[0]} --end "
+                         f"{m.stale_marked[-1]}`")
+    return lines
+
+
+@cli.command()
+@click.option("--date", "date", callback=_date, required=True, help="The night, YYYY-MM-DD.")
+@click.option("--inbox", type=click.Path(path_type=Path), default=None,
+              help="Folder of new logs (default: warehouse.inbox, else <warehouse>/inbox).")
+@executor_options
+@pass_state
+def nightly(state: CliState, date, inbox: Path | None, workers: int, executor_kind: str,
+            scheduler: str | None) -> None:
+    """Every stage of one night: ingest, transform, model, activities, catalog."""
+    from pipeline.nightly import run_night
+    from pipeline.workspace import open_warehouse
+
+    warehouse, config_ = open_warehouse(state.root)
+    night = run_night(warehouse, config_, date, inbox,
+                      _executor_spec(executor_kind, workers, scheduler))
+    for line in _night_lines(night):
+        click.echo(line)
+
+
+@cli.command()
+@click.option("--start", "start", callback=_date, required=True, help="First night.")
+@click.option("--end", "end", callback=_date, required=True, help="Last night (inclusive).")
+@click.option("--inbox", type=click.Path(path_type=Path), default=None)
+@executor_options
+@pass_state
+def backfill(state: CliState, start, end, inbox: Path | None, workers: int, executor_kind: str,
+             scheduler: str | None) -> None:
+    """Run the nights START..END in order."""
+    from pipeline.nightly import run_backfill
+    from pipeline.workspace import open_warehouse
+
+    warehouse, config_ = open_warehouse(state.root)
+
+    def show(night) -> None:
+        for line in _night_lines(night):
+            click.echo(line)
+
+    nights = run_backfill(warehouse, config_, start, end, inbox,
+                          _executor_spec(executor_kind, workers, scheduler), on_night=show)
+    click.echo(f"backfilled {len(nights)} nights, {start} .. {end}")
+
+
 @cli.group(invoke_without_command=True)
 @click.option("--date", "date", callback=_date, default=None,
               help="Learn the key objects of this date, YYYY-MM-DD.")
@@ -279,8 +346,9 @@ def objects(ctx: click.Context, date, evaluate_file: Path | None) -> None:
         click.echo(f"learned key objects of {date}: {summary.clouds} clouds, "
                    f"{summary.fused_points:,} points ({summary.downsampled_points:,} after the "
                    f"voxel grid), {summary.planes} planes removed, {summary.candidates} "
-                   f"candidates ({summary.new_ids} new, {summary.carried} carried over), "
-                   f"{summary.kept} kept; {summary.hand_samples:,} hand samples from "
+                   f"candidates ({summary.new_ids} new, {summary.carried} carried over, "
+                   f"{summary.merged} merges dropped), {summary.kept} kept; "
+                   f"{summary.hand_samples:,} hand samples from "
                    f"{summary.poses_from}; {summary.seconds:.1f} s")
     if result is not None:
         error = (f"{result.position_error_m:.3f} m" if result.matched else "n/a")
@@ -365,3 +433,4 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+from pipeline.cli_experiment import experiment; cli.add_command(experiment)  # noqa: E402

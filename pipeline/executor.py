@@ -13,6 +13,7 @@ depend on the executor. Functions and inputs must be picklable.
 from __future__ import annotations
 
 import logging
+import multiprocessing
 import os
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -80,7 +81,10 @@ class PoolExecutor:
 
     def imap(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.workers)
+            # Spawned, not forked: a forked worker would inherit the warehouse lock and hold it
+            # after a killed run, locking the warehouse until the orphan exits.
+            self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                             mp_context=multiprocessing.get_context("spawn"))
         futures = [self._pool.submit(function, item) for item in items]
         for future in futures:
             yield future.result()

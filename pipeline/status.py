@@ -43,6 +43,7 @@ class RunStatus:
 class SnapshotStatus:
     model: str
     dates: tuple[dt.date, ...]
+    stale: tuple[dt.date, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -78,11 +79,15 @@ def _snapshots(warehouse: Warehouse) -> tuple[SnapshotStatus, ...]:
         return ()
     found = []
     for model_dir in sorted(p for p in warehouse.models_dir.iterdir() if p.is_dir()):
-        dates = sorted(
-            date for date in (parse_partition_name(p.name) for p in model_dir.iterdir())
-            if date is not None
-        )
-        found.append(SnapshotStatus(model_dir.name, tuple(dates)))
+        dates, stale = [], []
+        for child in sorted(model_dir.iterdir()):
+            date = parse_partition_name(child.name)
+            if date is None:
+                continue
+            dates.append(date)
+            if (child / "STALE").exists():
+                stale.append(date)
+        found.append(SnapshotStatus(model_dir.name, tuple(dates), tuple(stale)))
     return tuple(found)
 
 
@@ -151,6 +156,10 @@ def status_lines(status: WarehouseStatus, partitions: bool = False) -> list[str]
         for snap in status.snapshots:
             span = f"{snap.dates[0]} .. {snap.dates[-1]}" if snap.dates else "none"
             lines.append(f"  {snap.model:<18} {len(snap.dates):>4} nights  {span}")
+            if snap.stale:
+                lines.append(f"    stale (an earlier night was rerun): "
+                             f"{', '.join(map(str, snap.stale))}; run `awh backfill --start "
+                             f"{snap.stale[0]} --end {snap.stale[-1]}`")
     else:
         lines.append("model snapshots: none yet")
     return lines

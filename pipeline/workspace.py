@@ -109,16 +109,20 @@ def stage_run(
     partition_date: dt.date | None = None,
     input_fingerprint: str | None = None,
     refresh_catalog: bool = True,
+    lock_held: bool = False,
 ) -> Iterator[StageRun]:
     """Hold the lock, repair any interrupted swap, and keep a ledger record of one stage.
 
     On success the catalog is rebuilt (DESIGN §3: at the end of each run). On failure the
-    record says why, and the error goes on to the caller.
+    record says why, and the error goes on to the caller. ``lock_held`` says the caller (a
+    nightly run of several stages) already holds the lock.
     """
     ledger = RunLedger(warehouse.runs_dir)
-    with WarehouseLock(warehouse.lock_path):
-        for repaired in warehouse.staging.recover():
-            log.warning("finished an interrupted partition swap at %s", repaired)
+    lock = contextlib.nullcontext() if lock_held else WarehouseLock(warehouse.lock_path)
+    with lock:
+        if not lock_held:
+            for repaired in warehouse.staging.recover():
+                log.warning("finished an interrupted partition swap at %s", repaired)
         run = StageRun(warehouse, ledger.start(stage, partition_date, input_fingerprint))
         try:
             yield run

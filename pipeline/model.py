@@ -1,0 +1,255 @@
+"""The nightly model stage: online VB from last night's snapshot, and the day's activities.
+
+Night 1 (no earlier snapshot) seeds the topics with collapsed Gibbs sampling on its documents
+(the paper: α = 0.005, β = 0.01, as many topics as key objects). Every later night D loads the
+snapshot of D-1, adds a topic, learns D's whole documents in mini-batches, prunes the topics
+that went unused, and saves the snapshot of D (``models/vb/date=D/state.npz``). Then D's
+documents get their topic proportions, and the ``activities`` partition of D names each
+document's dominant topic. Randomness is seeded from the configured seed and the date, so a
+rerun of D from the same snapshot writes the same bytes; it marks later snapshots stale.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import logging
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from models.corpus import build_corpus
+from models.gibbs import GibbsLDA
+from models.topic_names import topic_name
+from models.vb import OnlineLDA, VBParams
+from pipeline.config import Config
+from pipeline.errors import PipelineError
+from pipeline.objects import key_objects_for
+from pipeline.workspace import StageRun
+from warehouse.atomic import atomic_write_bytes, atomic_write_with
+from warehouse.lake import Warehouse, parse_partition_name, partition_name
+from warehouse.ledger import code_version, fingerprint
+from warehouse.tables import TABLES
+
+log = logging.getLogger(__name__)
+
+MODEL = "vb"
+STATE_FILE = "state.npz"
+STALE_FILE = "STALE"
+TOP_WORDS = 200
+
+
+class MissingUpstreamError(PipelineError):
+    def __init__(self, date: dt.date, last: dt.date) -> None:
+        first_missing = last + dt.timedelta(days=1)
+        before = date - dt.timedelta(days=1)
+        super().__init__(
+            f"no model snapshot for {before} (the last is {last}), so night {date} cannot "
+            f"start from it; run `awh backfill --start {first_missing} --end {before}` first")
+
+
+@dataclass
+class ModelSummary:
+    date: dt.date
+    seeded: bool
+    documents: int
+    topics: int
+    vocabulary: int
+    added: list[int] = field(default_factory=list)
+    removed: list[int] = field(default_factory=list)
+    new_codewords: int = 0
+    stale_marked: list[dt.date] = field(default_factory=list)
+
+
+def night_seed(seed: int, date: dt.date) -> int:
+    """The seed of one night, from the configured seed and the date (DESIGN §11)."""
+    return (seed * 1_000_003 + date.toordinal()) % 2**31
+
+
+def snapshot_dir(warehouse: Warehouse, date: dt.date) -> Path:
+    return warehouse.models_dir / MODEL / partition_name(date)
+
+
+def snapshot_dates(warehouse: Warehouse) -> list[dt.date]:
+    root = warehouse.models_dir / MODEL
+    if not root.is_dir():
+        return []
+    dates = [parse_partition_name(p.name) for p in root.iterdir()
+             if (p / STATE_FILE).is_file()]
+    return sorted(d for d in dates if d is not None)
+
+
+def stale_dates(warehouse: Warehouse) -> list[dt.date]:
+    """Snapshots computed before an earlier night was rerun."""
+    return [d for d in snapshot_dates(warehouse)
+            if (snapshot_dir(warehouse, d) / STALE_FILE).exists()]
+
+
+def vb_params(config: Config, date: dt.date, n_topics: int) -> VBParams:
+    v = config.vb
+    return VBParams(alpha=v.alpha, eta=v.eta, kappa=v.kappa, tau0=v.tau0,
+                    batch_size=v.batch_size, gamma_tolerance=v.gamma_tolerance,
+                    prune_threshold=v.prune_threshold,
+                    topics_added_per_night=v.topics_added_per_night, n_topics=n_topics,
+                    seed=night_seed(config.warehouse.seed, date), device=v.device)
+
+
+def _whole_corpus(warehouse: Warehouse, date: dt.date):
+    counts = warehouse.read_partition("codeword_counts", date)
+    documents = warehouse.read_partition("documents", date)
+    whole = documents.filter(pc.equal(documents["segmentation"], "whole"))
+    doc_ids = sorted(whole["doc_id"].to_pylist())
+    counts = counts.filter(pc.is_in(counts["doc_id"], value_set=pa.array(doc_ids, pa.string())))
+    return build_corpus(counts["doc_id"].to_numpy(zero_copy_only=False),
+                        counts["codeword_id"].to_numpy(), counts["count"].to_numpy(),
+                        documents=doc_ids)
+
+
+def _codeword_texts(warehouse: Warehouse) -> dict[int, str]:
+    texts: dict[int, str] = {}
+    for day in warehouse.partitions("codebook"):
+        table = warehouse.read_partition("codebook", day)
+        texts.update(zip(table["codeword_id"].to_pylist(), table["text"].to_pylist(),
+                         strict=True))
+    return texts
+
+
+def _load(warehouse: Warehouse, config: Config, date: dt.date) -> OnlineLDA | None:
+    """Last night's model, None on the first night; refuses a gap in the nights."""
+    earlier = [d for d in snapshot_dates(warehouse) if d < date]
+    if not earlier:
+        return None
+    if earlier[-1] != date - dt.timedelta(days=1):
+        raise MissingUpstreamError(date, earlier[-1])
+    # The snapshot holds the random state too: tonight continues exactly where D-1 stopped.
+    return OnlineLDA.load(snapshot_dir(warehouse, earlier[-1]) / STATE_FILE,
+                          device=config.vb.device)
+
+
+def _seed(config: Config, corpus, n_topics: int, date: dt.date) -> OnlineLDA:
+    gibbs = GibbsLDA(n_topics=n_topics, alpha=config.vb.seed_alpha, beta=config.vb.seed_beta,
+                     iterations=config.models.gibbs_iterations,
+                     seed=night_seed(config.warehouse.seed, date)).fit(corpus.matrix)
+    model = OnlineLDA(vb_params(config, date, n_topics))
+    return model.seed_from_counts(gibbs.topic_word_counts_, corpus.codeword_ids,
+                                  n_docs=corpus.shape[0])
+
+
+def _save(model: OnlineLDA, warehouse: Warehouse, date: dt.date) -> None:
+    target = snapshot_dir(warehouse, date)
+    target.mkdir(parents=True, exist_ok=True)
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as handle:  # a handle: numpy would add ".npz" to a bare name
+            model.save(handle)
+
+    atomic_write_with(target / STATE_FILE, write)
+    (target / STALE_FILE).unlink(missing_ok=True)
+
+
+def _mark_later_stale(warehouse: Warehouse, date: dt.date) -> list[dt.date]:
+    later = [d for d in snapshot_dates(warehouse) if d > date]
+    for day in later:
+        atomic_write_bytes(snapshot_dir(warehouse, day) / STALE_FILE,
+                           f"computed before night {date} was rerun\n".encode())
+    return later
+
+
+def _activities(warehouse: Warehouse, date: dt.date, run_id: str, doc_ids: list[str],
+                proportions: np.ndarray, topic_ids: np.ndarray, names: dict[int, str]
+                ) -> pa.Table:
+    documents = {r["doc_id"]: r for r in warehouse.read_partition("documents", date).to_pylist()}
+    observations = {r["obs_id"]: r for r in
+                    warehouse.read_partition("observations", date).to_pylist()}
+    intervals = warehouse.read_partition("qsr_intervals", date)
+    close = intervals.filter(pc.and_(pc.equal(intervals["graph"], "map"),
+                                     pc.or_(pc.starts_with(intervals["value"], "touch"),
+                                            pc.starts_with(intervals["value"], "near"))))
+    objects: dict[str, set[str]] = {}
+    for doc_id, obj in zip(close["doc_id"].to_pylist(), close["object"].to_pylist(),
+                           strict=True):
+        objects.setdefault(doc_id, set()).add(obj)
+    rows = []
+    for k, doc_id in enumerate(doc_ids):
+        best = int(np.argmax(proportions[k])) if proportions.shape[1] else 0
+        doc = documents[doc_id]
+        obs = observations[doc["obs_id"]]
+        topic = int(topic_ids[best])
+        rows.append({"doc_id": doc_id, "obs_id": doc["obs_id"], "run_id": run_id,
+                     "topic_id": topic, "topic_name": names[topic],
+                     "proportion": float(proportions[k, best]),
+                     "start_time": obs["start_time"], "end_time": obs["end_time"],
+                     "waypoint": obs["waypoint"],
+                     "key_objects": sorted(objects.get(doc_id, ()))})
+    return pa.Table.from_pylist(rows, schema=TABLES["activities"].schema)
+
+
+def run_model(run: StageRun, config: Config, date: dt.date) -> ModelSummary:
+    """Update the online model with night ``date`` and write its gold partitions."""
+    warehouse = run.warehouse
+    corpus = _whole_corpus(warehouse, date)
+    model = _load(warehouse, config, date)
+    seeded = model is None
+    summary = ModelSummary(date, seeded, corpus.shape[0], 0, 0)
+    if corpus.shape[0] == 0 and model is None:
+        raise PipelineError(f"night {date} has no documents and there is no earlier model to "
+                            "carry over; ingest and transform a day with observations first")
+    if model is None:
+        n_topics = config.vb.initial_topics or len(
+            key_objects_for(warehouse, config.objects.source, date))
+        model = _seed(config, corpus, n_topics, date)
+    elif corpus.shape[0]:
+        night = model.nightly_update(corpus.matrix, corpus.codeword_ids)
+        summary.added, summary.removed = night.added.tolist(), night.removed.tolist()
+        summary.new_codewords = night.n_new_codewords
+    run_id = f"{MODEL}:{date.isoformat()}"
+    run.input_fingerprint = fingerprint(run_id, corpus.doc_ids.tolist(),
+                                        int(corpus.matrix.sum()), asdict(model.params))
+    _save(model, warehouse, date)
+    summary.stale_marked = _mark_later_stale(warehouse, date)
+
+    texts = _codeword_texts(warehouse)
+    vocabulary = model.vocabulary_
+    topic_word = model.topic_word()
+    topic_ids = model.topic_ids_
+    names, word_rows = {}, []
+    for k, topic in enumerate(topic_ids.tolist()):
+        top = np.argsort(-topic_word[k], kind="stable")[:TOP_WORDS]
+        names[topic] = topic_name([texts.get(int(vocabulary[i]), "") for i in top],
+                                  topic_word[k, top])
+        word_rows.append(pa.table({
+            "run_id": pa.array([run_id] * len(top), pa.string()),
+            "topic_id": np.full(len(top), topic, np.int32),
+            "codeword_id": vocabulary[top].astype(np.int64),
+            "weight": topic_word[k, top]}))
+    proportions = (model.transform(corpus.matrix, corpus.codeword_ids) if corpus.shape[0]
+                   else np.zeros((0, len(topic_ids))))
+    doc_ids = corpus.doc_ids.tolist()
+    doc_rows = pa.table({
+        "run_id": pa.array([run_id] * (len(doc_ids) * len(topic_ids)), pa.string()),
+        "doc_id": pa.array(np.repeat(np.array(doc_ids, object), len(topic_ids)).tolist(),
+                           pa.string()),
+        "topic_id": np.tile(topic_ids.astype(np.int32), len(doc_ids)),
+        "proportion": proportions.ravel()})
+    run_row = pa.Table.from_pylist([{
+        "run_id": run_id, "model_kind": "vb", "experiment": "nightly",
+        "params": json.dumps(asdict(model.params) | {"topic_names": names}, sort_keys=True,
+                             default=str),
+        "topics": len(topic_ids), "vocabulary_size": len(vocabulary),
+        "n_documents": len(doc_ids), "input_fingerprint": run.input_fingerprint,
+        "code_version": code_version()}], schema=TABLES["model_runs"].schema)
+    outputs = {
+        "model_runs": run_row,
+        "topic_words": pa.concat_tables(word_rows) if word_rows else
+        TABLES["topic_words"].schema.empty_table(),
+        "document_topics": doc_rows,
+        "activities": _activities(warehouse, date, run_id, doc_ids, proportions, topic_ids,
+                                  names),
+    }
+    for name, table in outputs.items():
+        warehouse.write_partition(name, date, table)
+        run.wrote(name, table.num_rows)
+    summary.topics, summary.vocabulary = len(topic_ids), len(vocabulary)
+    return summary

@@ -1,0 +1,112 @@
+"""One night, every stage, under one lock (DESIGN §11): ``awh nightly --date D``.
+
+ingest (new sources in the inbox) -> transform D -> learned key objects of D (when the
+configuration uses them) -> the online model from D-1 -> activities -> catalog -> the night's
+report (once reports exist). Each stage is its own row in the run ledger; a failure stops the
+night with the stage named and the command that resumes it. ``awh backfill`` runs nights in
+order. Work grows with the night's data, not with the history: only D's partitions are read,
+plus the codebook and the previous snapshot.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pipeline.config import Config
+from pipeline.errors import PipelineError
+from pipeline.executor import ExecutorSpec
+from pipeline.workspace import StageRun, stage_run
+from warehouse.catalog import build_catalog
+from warehouse.errors import AwhError
+from warehouse.lake import Warehouse
+from warehouse.lock import WarehouseLock
+
+log = logging.getLogger(__name__)
+
+
+class NightFailedError(PipelineError):
+    def __init__(self, date: dt.date, stage: str, error: Exception) -> None:
+        self.date, self.stage = date, stage
+        super().__init__(f"night {date} stopped in {stage}: {error}; fix that, then run "
+                         f"`awh nightly --date {date}` again")
+
+
+@dataclass
+class NightSummary:
+    date: dt.date
+    stages: dict[str, Any] = field(default_factory=dict)
+    rows: dict[str, int] = field(default_factory=dict)
+
+
+def inbox_of(warehouse: Warehouse, config: Config, inbox: Path | None) -> Path:
+    if inbox is not None:
+        return inbox
+    if config.warehouse.inbox:
+        return Path(config.warehouse.inbox)
+    return warehouse.inbox_dir
+
+
+def _stages(config: Config, inbox: Path, executor: ExecutorSpec
+            ) -> list[tuple[str, Callable[[StageRun, dt.date], Any]]]:
+    from pipeline.ingest import run_ingest
+    from pipeline.model import run_model
+    from pipeline.transform import run_transform
+
+    stages: list[tuple[str, Callable[[StageRun, dt.date], Any]]] = [
+        ("ingest", lambda run, _date: run_ingest(run, config, [inbox], executor=executor)),
+        ("transform", lambda run, date: run_transform(run, config, date, executor=executor)),
+    ]
+    if config.objects.source == "learned":
+        from pipeline.objects import learn_objects
+
+        # The learned map of D feeds tomorrow's encoding (and tonight's when a day's sweeps
+        # come before its people, as the robots record them in the morning).
+        stages.insert(1, ("objects", lambda run, date: learn_objects(run, config, date)))
+    stages.append(("model", lambda run, date: run_model(run, config, date)))
+    return stages
+
+
+def run_night(warehouse: Warehouse, config: Config, date: dt.date, inbox: Path | None = None,
+              executor: ExecutorSpec | None = None) -> NightSummary:
+    """Every stage of night ``date``, in order, holding the lock for the whole night."""
+    summary = NightSummary(date)
+    folder = inbox_of(warehouse, config, inbox)
+    folder.mkdir(parents=True, exist_ok=True)
+    spec = executor or ExecutorSpec(workers=config.ingest.workers)
+    with WarehouseLock(warehouse.lock_path, command=f"awh nightly --date {date}"):
+        for repaired in warehouse.staging.recover():
+            log.warning("finished an interrupted partition swap at %s", repaired)
+        for stage, work in _stages(config, folder, spec):
+            try:
+                with stage_run(warehouse, stage, date, refresh_catalog=False,
+                               lock_held=True) as run:
+                    summary.stages[stage] = work(run, date)
+            except AwhError as err:
+                raise NightFailedError(date, stage, err) from err
+            for table, rows in run.output_rows.items():
+                summary.rows[table] = summary.rows.get(table, 0) + rows
+        with stage_run(warehouse, "catalog", date, refresh_catalog=False, lock_held=True):
+            build_catalog(warehouse)
+    return summary
+
+
+def run_backfill(warehouse: Warehouse, config: Config, start: dt.date, end: dt.date,
+                 inbox: Path | None = None, executor: ExecutorSpec | None = None,
+                 on_night: Callable[[NightSummary], None] | None = None) -> list[NightSummary]:
+    """Nights ``start`` .. ``end`` (inclusive) in order; stops at the first that fails."""
+    if end < start:
+        raise PipelineError(f"backfill from {start} to {end}: the end comes before the start")
+    nights = []
+    date = start
+    while date <= end:
+        night = run_night(warehouse, config, date, inbox, executor)
+        nights.append(night)
+        if on_night is not None:
+            on_night(night)
+        date += dt.timedelta(days=1)
+    return nights

@@ -1,0 +1,122 @@
+"""Nightly runs: seeded first night, VB after; identical reruns, staleness, missing upstream,
+and a night killed half-way then rerun equals a clean one."""
+
+from __future__ import annotations
+
+import datetime as dt
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from simulate.api import SimulationParams, simulate
+from warehouse.lake import Warehouse
+
+from ..conftest import PROJECT_ROOT, run_awh
+
+START = dt.date(2026, 12, 7)
+NIGHT_TABLES = ("observations", "poses", "documents", "qsr_intervals", "interval_edges",
+                "codeword_counts", "codebook", "model_runs", "topic_words", "document_topics",
+                "activities")
+CONFIG = "[models]\ngibbs_iterations = 100\n"
+
+
+def _day(k: int) -> str:
+    return (START + dt.timedelta(days=k)).isoformat()
+
+
+def _new_warehouse(root: Path, logs: Path, config: Path) -> Warehouse:
+    run_awh("init", "--config", str(config), warehouse=root, check=True)
+    run_awh("objects", "import", str(logs / "ground_truth" / "key_objects.yaml"), "--date",
+            _day(0), warehouse=root, check=True)
+    return Warehouse(root)
+
+
+def _night_bytes(wh: Warehouse, date: str) -> dict[str, bytes]:
+    out = {t: wh.partition_files(t, date)[0].read_bytes() for t in NIGHT_TABLES}
+    out["snapshot"] = (wh.models_dir / "vb" / f"date={date}" / "state.npz").read_bytes()
+    return out
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("nightly") / "logs"
+    simulate(SimulationParams(out=out, days=3, start_date=START, seed=11, people_per_day=25,
+                              sweeps=False))
+    return out
+
+
+@pytest.fixture(scope="module")
+def config(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("config") / "awh.toml"
+    path.write_text(CONFIG)
+    return path
+
+
+@pytest.fixture(scope="module")
+def three_nights(logs, config, tmp_path_factory) -> Warehouse:
+    wh = _new_warehouse(tmp_path_factory.mktemp("wh") / "wh", logs, config)
+    for k in range(3):
+        result = run_awh("nightly", "--date", _day(k), "--inbox", str(logs), warehouse=wh.root,
+                         check=True)
+        assert f"night {_day(k)}" in result.stdout
+    return wh
+
+
+def test_nights_write_snapshots_and_activities(three_nights: Warehouse) -> None:
+    wh = three_nights
+    assert [d.isoformat() for d in wh.partitions("activities")] == [_day(k) for k in range(3)]
+    for k in range(3):
+        assert (wh.models_dir / "vb" / f"date={_day(k)}" / "state.npz").is_file()
+    status = run_awh("status", warehouse=wh.root, check=True).stdout
+    assert "vb" in status and "3 nights" in status
+    names = run_awh("sql", "SELECT DISTINCT topic_name FROM activities", "--format", "csv",
+                    warehouse=wh.root, check=True).stdout.splitlines()[1:]
+    assert names and all(n.strip('"') for n in names)
+    runs = run_awh("sql", "SELECT count(*) AS n FROM model_runs WHERE model_kind = 'vb'",
+                   "--format", "csv", warehouse=wh.root, check=True).stdout.split()
+    assert runs[-1] == "3"
+
+
+def test_rerun_is_identical_and_marks_later_nights_stale(three_nights: Warehouse) -> None:
+    wh = three_nights
+    before = _night_bytes(wh, _day(1))
+    result = run_awh("nightly", "--date", _day(1), "--inbox", str(wh.inbox_dir),
+                     warehouse=wh.root, check=True)
+    assert "stale" in result.stdout
+    assert _night_bytes(wh, _day(1)) == before
+    status = run_awh("status", warehouse=wh.root, check=True).stdout
+    assert f"stale (an earlier night was rerun): {_day(2)}" in status
+    run_awh("backfill", "--start", _day(2), "--end", _day(2), "--inbox", str(wh.inbox_dir),
+            warehouse=wh.root, check=True)
+    assert "stale" not in run_awh("status", warehouse=wh.root, check=True).stdout
+
+
+def test_missing_upstream_is_a_clear_error(logs, config, tmp_path: Path) -> None:
+    wh = _new_warehouse(tmp_path / "wh", logs, config)
+    run_awh("nightly", "--date", _day(0), "--inbox", str(logs), warehouse=wh.root, check=True)
+    result = run_awh("nightly", "--date", _day(2), "--inbox", str(logs), warehouse=wh.root)
+    assert result.returncode == 1
+    line = result.stderr.strip().splitlines()[-1]
+    assert "no model snapshot for " + _day(1) in line
+    assert f"awh backfill --start {_day(1)} --end {_day(1)}" in line
+    assert "Traceback" not in result.stderr
+
+
+def test_night_killed_half_way_then_rerun_equals_a_clean_run(logs, config, three_nights,
+                                                             tmp_path: Path) -> None:
+    wh = _new_warehouse(tmp_path / "wh", logs, config)
+    run_awh("nightly", "--date", _day(0), "--inbox", str(logs), warehouse=wh.root, check=True)
+    for delay in (1.0, 3.0):
+        child = subprocess.Popen(
+            [sys.executable, "-m", "pipeline.cli", "--warehouse", str(wh.root), "nightly",
+             "--date", _day(1), "--inbox", str(logs)],
+            cwd=PROJECT_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(delay)
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+    run_awh("nightly", "--date", _day(1), "--inbox", str(logs), warehouse=wh.root, check=True)
+    assert _night_bytes(wh, _day(1)) == _night_bytes(three_nights, _day(1))
