@@ -433,4 +433,3 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
-from pipeline.cli_experiment import experiment; cli.add_command(experiment)  # noqa: E402
