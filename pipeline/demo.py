@@ -22,22 +22,32 @@ from pipeline.cli import main as awh
 START = dt.date(2026, 12, 7)
 DAYS = 7
 
+ACTIVITY_SUMMARY = (
+    "SELECT topic_id, any_value(topic_name) AS activity, count(*) AS documents, "
+    "round(avg(proportion), 2) AS mean_share, min(date) AS first_night "
+    "FROM activities GROUP BY topic_id ORDER BY documents DESC")
+
 EXAMPLE_QUERIES = (
-    ("Observations and documents per day",
-     "SELECT o.date, count(DISTINCT o.obs_id) AS observations, "
-     "count(*) FILTER (WHERE d.segmentation = 'clip') AS clips, "
-     "sum(o.n_frames) FILTER (WHERE d.segmentation = 'whole') AS frames "
-     "FROM observations o JOIN documents d USING (obs_id) GROUP BY o.date ORDER BY o.date"),
-    ("Which key object do hands touch most, by hour of day",
-     "SELECT hour(o.start_time) AS hour, i.object, count(*) AS touches "
-     "FROM qsr_intervals i JOIN documents d USING (doc_id) JOIN observations o USING (obs_id) "
-     "WHERE i.graph = 'map' AND i.value LIKE 'touch|%' AND d.segmentation = 'whole' "
-     "GROUP BY 1, 2 QUALIFY row_number() OVER (PARTITION BY hour ORDER BY touches DESC) = 1 "
-     "ORDER BY hour"),
-    ("The most frequent codewords of the week",
-     "SELECT c.text, sum(n.count) AS occurrences, count(DISTINCT n.doc_id) AS documents "
-     "FROM codeword_counts n JOIN codebook c USING (codeword_id) "
-     "WHERE n.doc_id LIKE '%/whole' GROUP BY c.text ORDER BY documents DESC LIMIT 5"),
+    ("Activities at each key object by hour of day",
+     "SELECT o AS key_object, hour(start_time) AS hour, count(*) AS activities "
+     "FROM activities, unnest(key_objects) AS t(o) GROUP BY ALL ORDER BY key_object, hour "
+     "LIMIT 20"),
+    ("Time spent near each key object per day (minutes)",
+     "SELECT o.date, i.object, round(sum((i.end_frame - i.start_frame + 1) * "
+     "(o.end_ns - o.start_ns) / greatest(o.n_frames - 1, 1)) / 60e9, 1) AS minutes "
+     "FROM qsr_intervals i JOIN documents d USING (doc_id) "
+     "JOIN observations o USING (obs_id) WHERE i.graph = 'map' AND i.subject = 'torso' "
+     "AND (i.value LIKE 'touch|%' OR i.value LIKE 'near|%') AND d.segmentation = 'whole' "
+     "GROUP BY ALL ORDER BY o.date, minutes DESC LIMIT 20"),
+    ("Topics added or pruned this week",
+     "WITH nightly AS (SELECT DISTINCT date, topic_id FROM topic_words "
+     "WHERE run_id LIKE 'vb:%') "
+     "SELECT n.date, 'added' AS change, n.topic_id FROM nightly n WHERE NOT EXISTS "
+     "(SELECT 1 FROM nightly p WHERE p.date = n.date - 1 AND p.topic_id = n.topic_id) "
+     "AND n.date > (SELECT min(date) FROM nightly) "
+     "UNION ALL SELECT p.date + 1, 'pruned', p.topic_id FROM nightly p WHERE NOT EXISTS "
+     "(SELECT 1 FROM nightly n WHERE n.date = p.date + 1 AND n.topic_id = p.topic_id) "
+     "AND p.date < (SELECT max(date) FROM nightly) ORDER BY 1, 2, 3"),
 )
 
 
@@ -59,20 +69,19 @@ def run_demo(demo_dir: Path) -> None:
     _step("Simulate a robot watching a kitchen for a week", "simulate", "--out", str(logs),
           "--days", str(DAYS), "--start-date", START.isoformat())
     _step("Create a warehouse with the paper's parameters", *w, "init")
-    _step("Ingest the logs and the ground-truth annotations", *w, "ingest", str(logs))
     _step("Import the 12 manual key objects", *w, "objects", "import",
           str(logs / "ground_truth" / "key_objects.yaml"), "--date", START.isoformat())
     for day in range(DAYS):
         date = (START + dt.timedelta(days=day)).isoformat()
-        _step(f"Encode {date}: observations, poses, QSRs, interval graphs, codewords", *w,
-              "transform", "--date", date)
+        _step(f"Night {date}: ingest what is new, encode the day, update the activity model",
+              *w, "nightly", "--date", date, "--inbox", str(logs))
     _step("What is in the warehouse", *w, "status")
+    _step("The activities the robot learned this week", *w, "sql", ACTIVITY_SUMMARY)
     for title, query in EXAMPLE_QUERIES:
         _step(title, *w, "sql", query)
     click.echo(
-        "\nThe topic models, the nightly run and the reports are not built yet: the demo stops "
-        "after the encoding.\nQuery the warehouse yourself with: "
-        f"awh --warehouse {warehouse} sql 'SELECT ...'"
+        "\nReports are not built yet: the demo stops after the nightly runs.\n"
+        f"Query the warehouse yourself with: awh --warehouse {warehouse} sql 'SELECT ...'"
     )
 
 
