@@ -186,6 +186,29 @@ def _activities(warehouse: Warehouse, date: dt.date, run_id: str, doc_ids: list[
     return pa.Table.from_pylist(rows, schema=TABLES["activities"].schema)
 
 
+def run_activities(run: StageRun, config: Config, date: dt.date) -> int:
+    """The ``activities`` partition of ``date`` from the night's model run; returns its rows."""
+    warehouse = run.warehouse
+    run_id = f"{MODEL}:{date.isoformat()}"
+    runs = warehouse.read_partition("model_runs", date)
+    mine = runs.filter(pc.equal(runs["run_id"], run_id)).to_pylist()
+    if not mine:
+        raise PipelineError(f"no model run {run_id!r} to name activities from; run "
+                            f"`awh nightly --date {date}` (its model stage) first")
+    names = {int(k): v for k, v in json.loads(mine[0]["params"])["topic_names"].items()}
+    shares = warehouse.read_partition("document_topics", date)
+    shares = shares.filter(pc.equal(shares["run_id"], run_id)).sort_by(
+        [("doc_id", "ascending"), ("topic_id", "ascending")])
+    topic_ids = np.array(sorted(names), np.int64)
+    doc_ids = sorted(set(shares["doc_id"].to_pylist()))
+    proportions = shares["proportion"].to_numpy().reshape(len(doc_ids), len(topic_ids))
+    table = _activities(warehouse, date, run_id, doc_ids, proportions, topic_ids, names)
+    warehouse.write_partition("activities", date, table)
+    run.wrote("activities", table.num_rows)
+    run.input_fingerprint = fingerprint(run_id, mine[0]["input_fingerprint"])
+    return table.num_rows
+
+
 def run_model(run: StageRun, config: Config, date: dt.date) -> ModelSummary:
     """Update the online model with night ``date`` and write its gold partitions."""
     warehouse = run.warehouse
@@ -245,11 +268,10 @@ def run_model(run: StageRun, config: Config, date: dt.date) -> ModelSummary:
         "topic_words": pa.concat_tables(word_rows) if word_rows else
         TABLES["topic_words"].schema.empty_table(),
         "document_topics": doc_rows,
-        "activities": _activities(warehouse, date, run_id, doc_ids, proportions, topic_ids,
-                                  names),
     }
     for name, table in outputs.items():
-        warehouse.write_partition(name, date, table)
+        # Experiments keep their runs in the same gold partitions: replace only this run's rows.
+        warehouse.replace_rows(name, date, "run_id", [run_id], table)
         run.wrote(name, table.num_rows)
     summary.topics, summary.vocabulary = len(topic_ids), len(vocabulary)
     return summary

@@ -54,7 +54,7 @@ def inbox_of(warehouse: Warehouse, config: Config, inbox: Path | None) -> Path:
 def _stages(config: Config, inbox: Path, executor: ExecutorSpec
             ) -> list[tuple[str, Callable[[StageRun, dt.date], Any]]]:
     from pipeline.ingest import run_ingest
-    from pipeline.model import run_model
+    from pipeline.model import run_activities, run_model
     from pipeline.transform import run_transform
 
     stages: list[tuple[str, Callable[[StageRun, dt.date], Any]]] = [
@@ -68,7 +68,37 @@ def _stages(config: Config, inbox: Path, executor: ExecutorSpec
         # come before its people, as the robots record them in the morning).
         stages.insert(1, ("objects", lambda run, date: learn_objects(run, config, date)))
     stages.append(("model", lambda run, date: run_model(run, config, date)))
+    stages.append(("activities", lambda run, date: run_activities(run, config, date)))
     return stages
+
+
+STAGES = ("ingest", "transform", "objects", "model", "activities", "report", "catalog")
+"""Every stage a night can have, in order (``objects`` only with learned key objects,
+``report`` once reports exist)."""
+
+
+def run_stage(warehouse_root: str | Path, stage: str, date: dt.date,
+              inbox: str | Path | None = None) -> dict[str, int]:
+    """Run one stage of night ``date`` on its own, under the lock: what an Airflow task does.
+
+    Returns the rows the stage wrote, per table.
+    """
+    from pipeline.workspace import open_warehouse
+
+    warehouse, config = open_warehouse(Path(warehouse_root))
+    if stage not in STAGES:
+        raise PipelineError(f"unknown stage {stage!r}; the stages are {', '.join(STAGES)}")
+    if stage == "catalog":
+        with stage_run(warehouse, "catalog", date, refresh_catalog=False):
+            build_catalog(warehouse)
+        return {}
+    work = dict(_stages(config, inbox_of(warehouse, config, Path(inbox) if inbox else None),
+                        ExecutorSpec(workers=config.ingest.workers)))
+    if stage not in work:
+        return {}  # not part of this configuration's nights (e.g. objects with manual ones)
+    with stage_run(warehouse, stage, date, refresh_catalog=False) as run:
+        work[stage](run, date)
+    return dict(run.output_rows)
 
 
 def run_night(warehouse: Warehouse, config: Config, date: dt.date, inbox: Path | None = None,

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from warehouse.atomic import StagingArea, atomic_write_with
@@ -218,6 +219,17 @@ class Warehouse:
         pq.write_table(conformed, staged / PARTITION_FILE, **_PARQUET_OPTIONS)
         self.staging.install(staged, target)
         return target / PARTITION_FILE
+
+    def replace_rows(self, table: str, date: dt.date | str, column: str, values: list[str],
+                     data: pa.Table) -> Path:
+        """Rewrite partition ``date`` with ``data`` in place of the rows whose ``column`` is in
+        ``values``, keeping every other row (other runs sharing a gold partition), atomically."""
+        existing = self.read_partition(table, date)
+        kept = existing.filter(pc.invert(pc.is_in(existing[column],
+                                                  value_set=pa.array(values, pa.string()))))
+        spec = table_spec(table)
+        return self.write_partition(table, date, pa.concat_tables(
+            [kept, conform(spec, data).cast(spec.schema)]))
 
     def write_source(
         self, table: str, date: dt.date | str, file_id: str, data: pa.Table

@@ -74,3 +74,15 @@ def test_ledger_records_runs(warehouse: Warehouse) -> None:
     assert rows[0]["partition_date"] == dt.date(2026, 12, 7)
     assert rows[0]["output_rows"] == '{"poses": 10}'
     assert rows[1]["error"] == "no documents"
+
+
+def test_replace_rows_keeps_other_runs(warehouse: Warehouse) -> None:
+    def runs(run_id: str, n: int) -> pa.Table:
+        return pa.table({"run_id": [run_id] * n, "metric": ["v_measure"] * n,
+                         "value": [float(i) for i in range(n)], "detail": [None] * n})
+
+    warehouse.write_partition("evaluations", "2026-12-07", pa.concat_tables([runs("a", 2),
+                                                                             runs("b", 3)]))
+    warehouse.replace_rows("evaluations", "2026-12-07", "run_id", ["a"], runs("a", 1))
+    table = warehouse.read_partition("evaluations", "2026-12-07")
+    assert sorted(table.column("run_id").to_pylist()) == ["a", "b", "b", "b"]
