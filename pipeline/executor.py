@@ -110,7 +110,7 @@ class DaskExecutor:
                 self._client = Client(scheduler, timeout=30)
             else:
                 self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                             processes=True, dashboard_address=None)
+                                             processes=True, dashboard_address=":0")
                 self._client = Client(self._cluster)
         except (OSError, TimeoutError) as err:
             raise ExecutorError(f"cannot reach the Dask scheduler {scheduler!r}: {err}; check "
@@ -119,7 +119,9 @@ class DaskExecutor:
         log.info("dask executor: %s", self._client)
 
     def imap(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
-        futures = self._client.map(function, list(items), pure=False)
+        # Inputs go to the workers as data (scatter), not inside the task graph.
+        inputs = self._client.scatter(list(items))
+        futures = self._client.map(function, inputs, pure=False)
         for future in futures:
             yield future.result()
 

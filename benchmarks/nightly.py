@@ -1,0 +1,76 @@
+"""The nightly cost curve: 30 simulated days at constant volume, one `awh nightly` each.
+
+Each day's log is moved into the inbox before its night, as a robot would upload it, and the
+night runs as its own process so that its peak memory can be read. The issue's goal: night 30
+takes at most 1.3 times night 1, and peak memory stays flat (work grows with the day, not with
+the history). Prints every night and the ratios; asserts nothing.
+
+    python -m benchmarks.nightly [--days 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from simulate.api import SimulationParams, simulate
+
+START = dt.date(2026, 12, 7)
+NIGHT = """
+import resource, sys
+from pipeline.cli import main
+status = main(sys.argv[1:])
+print("peak_rss_kib", resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)
+sys.exit(status)
+"""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--days", type=int, default=30)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        logs, inbox, warehouse = root / "logs", root / "inbox", root / "wh"
+        start = time.perf_counter()
+        simulate(SimulationParams(out=logs, days=args.days, start_date=START, sweeps=False))
+        print(f"simulated {args.days} days in {time.perf_counter() - start:.0f} s")
+        inbox.mkdir()
+        awh = [sys.executable, "-m", "pipeline.cli", "--warehouse", str(warehouse)]
+        subprocess.run([*awh, "init"], check=True, capture_output=True)
+        subprocess.run([*awh, "objects", "import", str(logs / "ground_truth" /
+                                                      "key_objects.yaml"),
+                        "--date", START.isoformat()], check=True, capture_output=True)
+        print(f"{'night':<12} {'seconds':>8} {'peak MiB':>9}")
+        nights = []
+        for k in range(args.days):
+            date = START + dt.timedelta(days=k)
+            for path in sorted((logs / "robot_1" / date.isoformat()).iterdir()):
+                shutil.move(str(path), inbox / path.name)
+            begin = time.perf_counter()
+            result = subprocess.run([sys.executable, "-c", NIGHT, "--warehouse", str(warehouse),
+                                     "nightly", "--date", date.isoformat(), "--inbox",
+                                     str(inbox), "-j", "1"], capture_output=True, text=True)
+            seconds = time.perf_counter() - begin
+            if result.returncode != 0:
+                print(f"night {date} failed: {result.stderr.strip().splitlines()[-1]}")
+                return
+            rss = int(result.stderr.rsplit("peak_rss_kib", 1)[1].split()[0]) / 1024
+            nights.append((date, seconds, rss))
+            print(f"{date!s:<12} {seconds:8.1f} {rss:9.0f}")
+        first, last = nights[0], nights[-1]
+        # Night 1 seeds with Gibbs instead of a VB update: compare with night 2 as well.
+        second = nights[1] if len(nights) > 1 else first
+        print(f"night {len(nights)} / night 1: time {last[1] / first[1]:.2f}, peak memory "
+              f"{last[2] / first[2]:.2f}; / night 2: time {last[1] / second[1]:.2f}, peak "
+              f"memory {last[2] / second[2]:.2f} (goal: time <= 1.3, memory flat)")
+
+
+if __name__ == "__main__":
+    main()
