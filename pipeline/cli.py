@@ -13,6 +13,8 @@ from pathlib import Path
 
 import click
 
+from pipeline.cli_options import executor_options, parse_date
+from pipeline.cli_options import executor_spec as _executor_spec
 from warehouse.errors import AwhError
 
 EXIT_ERROR = 1
@@ -126,23 +128,6 @@ def catalog(state: CliState) -> None:
                f"empty tables for {len(summary.empty_tables)} without data yet")
 
 
-def executor_options(command):
-    """``--executor``, ``--scheduler`` and ``--workers``, shared by the commands that fan out."""
-    command = click.option("--scheduler", metavar="ADDRESS", default=None,
-                           help="Dask scheduler address (default: a local cluster).")(command)
-    command = click.option("--executor", "executor_kind", type=click.Choice(["local", "dask"]),
-                           default="local", show_default=True,
-                           help="Where per-source and per-document work runs.")(command)
-    return click.option("--workers", "-j", type=click.IntRange(min=0), default=0,
-                        help="Worker processes (0: one per core).")(command)
-
-
-def _executor_spec(kind: str, workers: int, scheduler: str | None):
-    from pipeline.executor import ExecutorSpec
-
-    return ExecutorSpec(kind=kind, workers=workers, scheduler=scheduler)
-
-
 @cli.command()
 @click.argument("paths", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--force", is_flag=True, help="Read sources again even if already ingested.")
@@ -175,22 +160,11 @@ def ingest(state: CliState, paths: tuple[Path, ...], force: bool, workers: int,
                             "the others were ingested; fix or remove those and run again")
 
 
-def _date(_ctx: click.Context, _param: click.Parameter, value: str | None):
-    import datetime as dt
-
-    if value is None:
-        return None
-    try:
-        return dt.date.fromisoformat(value)
-    except ValueError:
-        raise click.BadParameter(f"{value!r} is not a date; write it as YYYY-MM-DD") from None
-
-
 @cli.command()
 @click.option("--out", type=click.Path(path_type=Path), required=True,
               help="Folder to write the logs and ground truth into (must be empty).")
 @click.option("--days", type=click.IntRange(min=1), default=7, show_default=True)
-@click.option("--start-date", callback=_date, default="2026-12-07", show_default=True,
+@click.option("--start-date", callback=parse_date, default="2026-12-07", show_default=True,
               help="First day, YYYY-MM-DD.")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--format", "fmt", type=click.Choice(["mcap", "rosbag2", "rosbag1", "leeds"]),
@@ -224,7 +198,7 @@ def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
 
 
 @cli.command()
-@click.option("--date", "date", callback=_date, required=True, help="Partition, YYYY-MM-DD.")
+@click.option("--date", "date", callback=parse_date, required=True, help="Partition, YYYY-MM-DD.")
 @executor_options
 @pass_state
 def transform(state: CliState, date, workers: int, executor_kind: str,
@@ -272,7 +246,7 @@ def _night_lines(night) -> list[str]:
 
 
 @cli.command()
-@click.option("--date", "date", callback=_date, required=True, help="The night, YYYY-MM-DD.")
+@click.option("--date", "date", callback=parse_date, required=True, help="The night, YYYY-MM-DD.")
 @click.option("--inbox", type=click.Path(path_type=Path), default=None,
               help="Folder of new logs (default: warehouse.inbox, else <warehouse>/inbox).")
 @executor_options
@@ -291,8 +265,8 @@ def nightly(state: CliState, date, inbox: Path | None, workers: int, executor_ki
 
 
 @cli.command()
-@click.option("--start", "start", callback=_date, required=True, help="First night.")
-@click.option("--end", "end", callback=_date, required=True, help="Last night (inclusive).")
+@click.option("--start", "start", callback=parse_date, required=True, help="First night.")
+@click.option("--end", "end", callback=parse_date, required=True, help="Last night (inclusive).")
 @click.option("--inbox", type=click.Path(path_type=Path), default=None)
 @executor_options
 @pass_state
@@ -314,7 +288,7 @@ def backfill(state: CliState, start, end, inbox: Path | None, workers: int, exec
 
 
 @cli.group(invoke_without_command=True)
-@click.option("--date", "date", callback=_date, default=None,
+@click.option("--date", "date", callback=parse_date, default=None,
               help="Learn the key objects of this date, YYYY-MM-DD.")
 @click.option("--evaluate", "evaluate_file", type=click.Path(path_type=Path), metavar="FILE",
               default=None, help="Then compare the learned set with this manual file (YAML or "
@@ -330,7 +304,7 @@ def objects(ctx: click.Context, date, evaluate_file: Path | None) -> None:
     if date is None:
         raise click.UsageError("give --date D to learn the key objects of D, or a subcommand "
                                "(`awh objects import FILE`)")
-    from pipeline.objects import evaluate_objects, learn_objects
+    from pipeline.objects_learn import evaluate_objects, learn_objects
     from pipeline.workspace import open_warehouse, stage_run
 
     state: CliState = ctx.obj
@@ -360,7 +334,7 @@ def objects(ctx: click.Context, date, evaluate_file: Path | None) -> None:
 
 @objects.command("import")
 @click.argument("file", type=click.Path(path_type=Path))
-@click.option("--date", "date", callback=_date, default=None,
+@click.option("--date", "date", callback=parse_date, default=None,
               help="Map date of the set (default: today).")
 @pass_state
 def objects_import(state: CliState, file: Path, date) -> None:
@@ -430,6 +404,15 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_ERROR
     return 0
 
+
+def _register_command_groups() -> None:
+    """Command groups that live in their own modules (their heavy imports stay lazy)."""
+    from pipeline.cli_experiment import experiment
+
+    cli.add_command(experiment)
+
+
+_register_command_groups()
 
 if __name__ == "__main__":
     sys.exit(main())

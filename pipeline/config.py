@@ -20,6 +20,8 @@ from typing import Any
 
 from pipeline.errors import ConfigError
 from transforms.codewords import GraphPathParams
+from transforms.errors import InvalidParameterError
+from transforms.objects_params import EvidenceParams, SegmentationParams
 from transforms.params import QSRParams
 from warehouse.tables import JOINT_NAMES as JOINTS
 
@@ -66,6 +68,45 @@ class ObjectsSection:
     source: str = _param("manual", "key objects the encoder uses: manual or learned")
     manual_file: str = _param("", "YAML or CSV file of named key objects, imported as the "
                               "manual set")
+    voxel_size_m: float = _param(0.02, "learned set: voxel grid the fused sweeps are "
+                                 "downsampled on, metres")
+    plane_distance_m: float = _param(0.02, "learned set: RANSAC inlier distance to a plane, "
+                                     "metres")
+    plane_band_m: float = _param(0.04, "learned set: points this close to a removed plane and "
+                                 "touching it are removed with it (its noise shell), metres")
+    plane_iterations: int = _param(500, "learned set: RANSAC iterations per plane")
+    plane_sample_points: int = _param(20000, "learned set: RANSAC proposes each plane from at "
+                                      "most this many points (a strided subsample)")
+    horizontal_tolerance: float = _param(0.05, "learned set: a plane is horizontal when "
+                                         "|normal z| >= 1 - this")
+    plane_normal_min_cos: float = _param(0.8, "learned set: a plane's patches hold only points "
+                                         "whose surface normal is this close to the plane's "
+                                         "(cosine)")
+    max_planes: int = _param(40, "learned set: most planes searched by repeated RANSAC")
+    plane_min_area_m2: float = _param(1.8, "learned set: a connected planar patch this large "
+                                      "is structure (wall, floor) and removed, square metres")
+    support_min_area_m2: float = _param(0.25, "learned set: a horizontal patch this large is a "
+                                        "support surface (counter or table top) and removed, "
+                                        "square metres")
+    cluster_eps_m: float = _param(0.05, "learned set: DBSCAN neighbourhood radius, metres")
+    cluster_min_points: int = _param(8, "learned set: DBSCAN core-point count")
+    candidate_min_points: int = _param(20, "learned set: clusters with fewer points are noise")
+    candidate_max_extent_m: float = _param(2.0, "learned set: clusters longer than this along "
+                                           "an axis are structure, not objects, metres")
+    candidate_min_width_m: float = _param(0.08, "learned set: clusters narrower than this "
+                                          "along two axes are edges, not objects, metres")
+    reach_m: float = _param(0.2, "learned set: a hand this close to a candidate's points is "
+                            "within reach, metres")
+    slow_speed_m_s: float = _param(0.15, "learned set: a hand slower than this has stopped to "
+                                   "interact, metres per second")
+    min_support: int = _param(20, "learned set: slow hand samples within reach, accumulated "
+                              "over the nights seen, that make a candidate a key object")
+    max_gap_s: float = _param(2.0, "learned set: no hand speed across a gap between samples "
+                              "longer than this, seconds")
+    match_radius_m: float = _param(0.2, "learned set: a candidate keeps the id of the previous "
+                                   "night's candidate within this distance, metres")
+    evaluation_radius_m: float = _param(0.3, "evaluation: a learned object matches a manual "
+                                        "one within this distance, metres")
 
 
 @dataclass(frozen=True)
@@ -264,6 +305,7 @@ def validate(config: Config, source: str = "configuration") -> None:
     _require(c.max_rows >= 1, source, f"codewords.max_rows = {c.max_rows} must be >= 1")
     _require(config.objects.source in OBJECT_SOURCES, source,
              f"objects.source = {config.objects.source!r}; use manual or learned")
+    _validate_objects(config, source)
     _require(config.observations.gap_split_s > 0, source, "observations.gap_split_s must be > 0")
     _require(m.low_pass_min_docs >= 1, source, "models.low_pass_min_docs must be >= 1")
     for key in ("alpha", "beta"):
@@ -285,6 +327,40 @@ def validate(config: Config, source: str = "configuration") -> None:
     except (zoneinfo.ZoneInfoNotFoundError, ValueError):
         raise ConfigError(source, f"warehouse.time_zone = {config.warehouse.time_zone!r} is not "
                           "an IANA time zone (e.g. 'UTC', 'Europe/London')") from None
+
+
+def _validate_objects(config: Config, source: str) -> None:
+    o = config.objects
+    try:
+        segmentation_params(config)
+        evidence_params(config)
+    except InvalidParameterError as err:
+        raise ConfigError(source, f"objects.{err.name} = {err.value!r} is not valid: expected "
+                          f"{err.expected}") from None
+    _require(o.evaluation_radius_m > 0, source,
+             f"objects.evaluation_radius_m = {o.evaluation_radius_m} must be > 0")
+
+
+def segmentation_params(config: Config, seed: int = 0) -> SegmentationParams:
+    """Fusion, plane removal, clustering (:class:`~transforms.objects_params.SegmentationParams`).
+
+    ``seed`` seeds RANSAC; the stage derives it from the configured seed and the date.
+    """
+    o = config.objects
+    names = ("voxel_size_m", "plane_distance_m", "plane_band_m", "plane_iterations",
+             "plane_sample_points", "horizontal_tolerance", "plane_normal_min_cos",
+             "max_planes", "plane_min_area_m2", "support_min_area_m2", "cluster_eps_m",
+             "cluster_min_points", "candidate_min_points", "candidate_max_extent_m",
+             "candidate_min_width_m")
+    return SegmentationParams(**{name: getattr(o, name) for name in names}, seed=seed)
+
+
+def evidence_params(config: Config) -> EvidenceParams:
+    """Interaction evidence and id matching (:class:`transforms.objects_params.EvidenceParams`)."""
+    o = config.objects
+    return EvidenceParams(reach_m=o.reach_m, slow_speed_m_s=o.slow_speed_m_s,
+                          min_support=o.min_support, match_radius_m=o.match_radius_m,
+                          max_gap_s=o.max_gap_s)
 
 
 def qsr_params(config: Config) -> QSRParams:

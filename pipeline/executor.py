@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -119,9 +120,13 @@ class DaskExecutor:
         log.info("dask executor: %s", self._client)
 
     def imap(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
-        # Inputs go to the workers as data (scatter), not inside the task graph.
-        inputs = self._client.scatter(list(items))
-        futures = self._client.map(function, inputs, pure=False)
+        # Observations travel inside the task graph; distributed warns about graphs of a few
+        # MiB, which is what a night's worth of frames is. Scattering would not help: each
+        # input goes to exactly one task.
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Sending large graph",
+                                    category=UserWarning)
+            futures = self._client.map(function, list(items), pure=False)
         for future in futures:
             yield future.result()
 

@@ -62,7 +62,7 @@ def _stages(config: Config, inbox: Path, executor: ExecutorSpec
         ("transform", lambda run, date: run_transform(run, config, date, executor=executor)),
     ]
     if config.objects.source == "learned":
-        from pipeline.objects import learn_objects
+        from pipeline.objects_learn import learn_objects
 
         # The learned map of D feeds tomorrow's encoding (and tonight's when a day's sweeps
         # come before its people, as the robots record them in the morning).

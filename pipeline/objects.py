@@ -1,18 +1,28 @@
-"""Key objects in the warehouse: importing the manual set, and choosing the set the encoder uses.
+"""Key objects in the warehouse: the manual set, the learned set, and the set the encoder uses.
 
 A manual file is YAML (a list of ``{name, x, y, z}`` in metres, map frame, optionally
 ``extent: [dx, dy, dz]``) or CSV (columns ``name,x,y,z`` and optionally
 ``extent_x,extent_y,extent_z``). The set is stored in ``key_objects`` with ``source = manual``
 under the import date.
+
+The learned set (DESIGN §7, :func:`pipeline.objects_learn.learn_objects`) comes from the day's
+sweeps and the poses:
+``key_objects`` keeps, per map date, every candidate the learner tracks (``source =
+candidate``, ``support`` = its accumulated interaction count) and the learned key objects among
+them (``source = learned``), with ids ``learned:<n>`` and names ``object_<n>`` that stay with an
+object from night to night; :mod:`pipeline.objects_learn` also scores a learned set against a
+manual file.
 """
 
 from __future__ import annotations
 
 import csv
 import datetime as dt
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pyarrow as pa
 import pyarrow.compute as pc
@@ -22,6 +32,11 @@ from pipeline.errors import PipelineError
 from pipeline.workspace import StageRun
 from warehouse.lake import Warehouse
 from warehouse.tables import TABLES
+
+if TYPE_CHECKING:
+    pass  # loads Open3D: only where it is used
+
+log = logging.getLogger(__name__)
 
 
 class KeyObjectFileError(PipelineError):
@@ -121,3 +136,6 @@ def key_objects_for(warehouse: Warehouse, source: str, date: dt.date) -> list[Ke
     return [KeyObject(r["name"], r["x"], r["y"], r["z"],
                       (r["extent_x"], r["extent_y"], r["extent_z"]))
             for r in table.sort_by("name").to_pylist()]
+
+
+# Learning the key objects from the sweeps and the poses (DESIGN §7) ------------------------

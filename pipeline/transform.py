@@ -48,7 +48,8 @@ class TransformSummary:
     seconds: float = 0.0
 
 
-def _buffers(tf: pa.Table) -> dict[str, TransformBuffer]:
+def transform_buffers(tf: pa.Table) -> dict[str, TransformBuffer]:
+    """One transform buffer per source file, from rows of the ``tf`` table."""
     buffers = {}
     for file_id in pc.unique(tf["file_id"]).to_pylist():
         rows = tf.filter(pc.equal(tf["file_id"], file_id))
@@ -61,7 +62,8 @@ def _buffers(tf: pa.Table) -> dict[str, TransformBuffer]:
     return buffers
 
 
-def _robots(poses: pa.Table, states: pa.Table) -> dict[str, RobotTrack]:
+def robot_tracks(poses: pa.Table, states: pa.Table) -> dict[str, RobotTrack]:
+    """Robot pose and pan-tilt per source file, for sources without tf."""
     robots = {}
     for file_id in pc.unique(poses["file_id"]).to_pylist():
         p = poses.filter(pc.equal(poses["file_id"], file_id)).sort_by("stamp_ns")
@@ -201,8 +203,8 @@ def run_transform(run: StageRun, config: Config, date: dt.date,
     joints = warehouse.read_partition("skeleton_joints", date)
     frames = pivot_frames(joints)
     spans = split_observations(frames, int(config.observations.gap_split_s * 1e9))
-    placed = map_poses(frames, spans, _buffers(warehouse.read_partition("tf", date)),
-                       _robots(warehouse.read_partition("robot_poses", date),
+    placed = map_poses(frames, spans, transform_buffers(warehouse.read_partition("tf", date)),
+                       robot_tracks(warehouse.read_partition("robot_poses", date),
                                warehouse.read_partition("joint_states", date)),
                        config.observations.camera_height_m)
     ok = np.array([e is None for e in placed.error], bool)

@@ -323,7 +323,7 @@ _SPECS: tuple[TableSpec, ...] = (
             ("extent_x", pa.float64()),
             ("extent_y", pa.float64()),
             ("extent_z", pa.float64()),
-            ("source", pa.string()),  # manual | learned
+            ("source", pa.string()),  # manual | learned | candidate (the learner's state)
             ("support", pa.int64()),
         ),
         FileLayout.PER_PARTITION,
