@@ -126,8 +126,9 @@ class QSRSection:
     qtc_variant: str = _param("qtc_b", "QTC variant: qtc_b, qtc_c or qtc_bc")
     qtc_bc_threshold_m: float = _param(1.22, "QTC_BC only: at or under this distance the QTC_C "
                                        "form, over it the QTC_B form, metres")
-    qtc_quantisation_m: float = _param(0.01, "QTC quantisation: movement at or under this per "
-                                       "frame counts as still, metres (the paper gives none)")
+    qtc_quantisation_m: float = _param(0.1, "QTC quantisation: movement at or under this per "
+                                       "frame counts as still, metres; the paper gives none, "
+                                       "0.1 scored best in `awh experiment sensitivity`")
     filter_window: int = _param(10, "window n of the mode filter applied to every relation")
 
 

@@ -56,7 +56,7 @@ class QSRParams:
     qdc_labels : tuple of str
         One label per QDC region, one more than ``qdc_boundaries``, nearest first. The last one
         is the "too far to matter" region: its intervals are dropped.
-    qtc_quantisation : float, metres per frame, default 0.01
+    qtc_quantisation : float, metres per frame, default 0.1
         How far a point must move off the QTC double cross to count as moving.
     filter_window : int, default 10
         Window ``n`` of the mode filter applied to every relation sequence.
@@ -74,7 +74,7 @@ class QSRParams:
     qdc_subjects: tuple[str, ...] = ("left_hand", "right_hand", "torso")
     qdc_boundaries: tuple[float, ...] = (0.25, 0.5, 1.0)
     qdc_labels: tuple[str, ...] = ("touch", "near", "medium", "ignore")
-    qtc_quantisation: float = 0.01
+    qtc_quantisation: float = 0.1
     filter_window: int = 10
     calculi: tuple[str, ...] = ("tpcc", "qdc", "qtc_b")
     qtc_distance_threshold: float = 1.22

@@ -38,7 +38,8 @@ def _tracks():
 
 
 def test_intervals_of_a_reach():
-    table = encode_intervals(*_tracks())
+    # The synthetic hand moves a few cm a frame: quantise finer than the 0.1 m default.
+    table = encode_intervals(*_tracks(), QSRParams(qtc_quantisation=0.01))
     assert len(table) > 0
     camera = table.graph == "camera"
     assert set(table.obj[camera]) == {"head-torso"}

@@ -155,7 +155,7 @@ def test_qsr_params_defaults_are_the_papers():
     assert params.qdc_subjects == ("left_hand", "right_hand", "torso")
     assert params.qdc_boundaries == (0.25, 0.5, 1.0)
     assert params.qdc_labels == ("touch", "near", "medium", "ignore")
-    assert params.qtc_quantisation == 0.01
+    assert params.qtc_quantisation == 0.1
     assert params.filter_window == 10
     assert params.qtc == "qtc_b" and params.ignore_label == "ignore"
     hash(params)  # frozen, hashable
