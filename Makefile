@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 EXTRAS := dev,dask,airflow
 
-.PHONY: setup syslibs test lint demo bench clean
+.PHONY: setup syslibs browser test lint demo bench clean
 
 setup: syslibs $(STAMP)
 
@@ -22,6 +22,17 @@ syslibs:
 	  fi; \
 	fi
 
+# The report tests open the HTML reports in a real browser: headless Chromium (Debian's package).
+browser:
+	@if [ ! -x /usr/bin/chromium ]; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing chromium (the report tests render the HTML reports in it)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "the report render test needs chromium: run 'sudo apt-get install chromium' (it is skipped until then)"; \
+	  fi; \
+	fi
+
 $(STAMP): pyproject.toml constraints.txt
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
 	  { echo "activity-warehouse needs Python >= 3.11 (found $$($(PYTHON) --version))"; exit 1; }
@@ -33,7 +44,7 @@ $(STAMP): pyproject.toml constraints.txt
 lint: setup
 	$(BIN)/ruff check .
 
-test: setup
+test: setup browser
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest
 

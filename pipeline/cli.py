@@ -408,8 +408,10 @@ def main(argv: list[str] | None = None) -> int:
 def _register_command_groups() -> None:
     """Command groups that live in their own modules (their heavy imports stay lazy)."""
     from pipeline.cli_experiment import experiment
+    from pipeline.cli_report import report
 
     cli.add_command(experiment)
+    cli.add_command(report)
 
 
 _register_command_groups()

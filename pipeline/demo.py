@@ -79,10 +79,11 @@ def run_demo(demo_dir: Path) -> None:
     _step("The activities the robot learned this week", *w, "sql", ACTIVITY_SUMMARY)
     for title, query in EXAMPLE_QUERIES:
         _step(title, *w, "sql", query)
-    click.echo(
-        "\nReports are not built yet: the demo stops after the nightly runs.\n"
-        f"Query the warehouse yourself with: awh --warehouse {warehouse} sql 'SELECT ...'"
-    )
+    _step("Experiment 1: the paper's Table 1 on the annotated clips", *w, "experiment", "exp1")
+    _step("Experiment 3: incremental against batch learning", *w, "experiment", "exp3")
+    _step("The experiments report", *w, "report", "experiments")
+    click.echo(f"\nQuery the warehouse yourself with: awh --warehouse {warehouse} sql 'SELECT ...'")
+    click.echo(f"Reports (open in a browser): {warehouse / 'reports' / 'index.html'}")
 
 
 if __name__ == "__main__":

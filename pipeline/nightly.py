@@ -1,9 +1,9 @@
 """One night, every stage, under one lock (DESIGN §11): ``awh nightly --date D``.
 
-ingest (new sources in the inbox) -> transform D -> learned key objects of D (when the
-configuration uses them) -> the online model from D-1 -> activities -> catalog -> the night's
-report (once reports exist). Each stage is its own row in the run ledger; a failure stops the
-night with the stage named and the command that resumes it. ``awh backfill`` runs nights in
+ingest (new sources in the inbox) -> learned key objects of D (when the configuration uses
+them) -> transform D -> the online model from D-1 -> activities -> the night's report ->
+catalog. Each stage is its own row in the run ledger; a failure stops the night with the stage
+named and the command that resumes it. ``awh backfill`` runs nights in
 order. Work grows with the night's data, not with the history: only D's partitions are read,
 plus the codebook and the previous snapshot.
 """
@@ -55,6 +55,7 @@ def _stages(config: Config, inbox: Path, executor: ExecutorSpec
             ) -> list[tuple[str, Callable[[StageRun, dt.date], Any]]]:
     from pipeline.ingest import run_ingest
     from pipeline.model import run_activities, run_model
+    from pipeline.reporting import write_daily_report
     from pipeline.transform import run_transform
 
     stages: list[tuple[str, Callable[[StageRun, dt.date], Any]]] = [
@@ -69,12 +70,12 @@ def _stages(config: Config, inbox: Path, executor: ExecutorSpec
         stages.insert(1, ("objects", lambda run, date: learn_objects(run, config, date)))
     stages.append(("model", lambda run, date: run_model(run, config, date)))
     stages.append(("activities", lambda run, date: run_activities(run, config, date)))
+    stages.append(("report", lambda run, date: write_daily_report(run.warehouse, config, date)))
     return stages
 
 
 STAGES = ("ingest", "transform", "objects", "model", "activities", "report", "catalog")
-"""Every stage a night can have, in order (``objects`` only with learned key objects,
-``report`` once reports exist)."""
+"""Every stage a night can have, in order (``objects`` only with learned key objects)."""
 
 
 def run_stage(warehouse_root: str | Path, stage: str, date: dt.date,

@@ -1,0 +1,69 @@
+"""The experiments report over real runs of Experiments 1, 2A, 2B and 3 (on a copy of the
+two-night warehouse, so the other tests still see no experiment run)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+
+import pytest
+
+from pipeline.config import load_config
+from pipeline.experiment3 import PAPER as PAPER_TABLE3
+from pipeline.experiments import PAPER_EXP2A, PAPER_TABLE1
+from pipeline.reporting import write_experiments_report
+from reports.index import experiments_path
+from warehouse.catalog import query
+from warehouse.lake import Warehouse
+
+from .conftest import awh
+
+
+@pytest.fixture(scope="module")
+def with_experiments(two_nights, tmp_path_factory) -> Warehouse:
+    root = tmp_path_factory.mktemp("experiments") / "wh"
+    shutil.copytree(two_nights.root, root, ignore=shutil.ignore_patterns("reports"))
+    for name in ("exp1", "exp2a", "exp2b", "exp3"):
+        awh("experiment", name, warehouse=root)
+    awh("report", "experiments", warehouse=root)
+    return Warehouse(root)
+
+
+def _section(text: str, anchor: str) -> str:
+    found = re.search(rf'<section id="{anchor}">(.*?)</section>', text, re.S)
+    assert found, f"no section {anchor}"
+    return found.group(1)
+
+
+def test_experiments_are_shown_beside_the_paper(with_experiments) -> None:
+    text = experiments_path(with_experiments).read_text()
+    table1 = _section(text, "table1")
+    v_lda = query(with_experiments, """
+        SELECT e.value FROM evaluations e JOIN model_runs r USING (run_id)
+        WHERE r.experiment = 'exp1' AND e.metric = 'v_measure' AND e.run_id LIKE 'exp1:lda:%'
+        """)["value"][0].as_py()
+    assert f'<td class="num">{v_lda:.2f}</td>' in table1
+    manual = PAPER_TABLE1["v_measure"]["lda"][1]
+    assert f'<td class="num paper">{manual:.2f}</td>' in table1
+    exp2a = _section(text, "exp2a")
+    assert f"{PAPER_EXP2A['lda']:.2f}" in exp2a and "not run yet" not in exp2a
+    # k-means, LSA and LDA at least (the SVM needs two clips of every label).
+    for anchor, figures in (("confusion", 6), ("scree", 3), ("exp2a", 2), ("exp2b", 2)):
+        body = _section(text, anchor)
+        assert body.count("data:image/png;base64,") >= figures, anchor
+    assert "normalised by label" in text and "normalised by topic" in text
+    topics = _section(text, "topics")
+    assert "<li>The " in topics
+    # What has not run still says how to run it.
+    assert "not run yet: <code>awh experiment sensitivity</code>" in text
+    table3 = _section(text, "table3")
+    assert "incremental VB" in table3 and "standard LDA" in table3
+    assert f'<td class="num paper">{PAPER_TABLE3["vb"]:.2f}</td>' in table3
+    assert "not run yet: <code>awh experiment exp1</code>" not in text
+
+
+def test_the_experiments_report_regenerates_byte_identical(with_experiments) -> None:
+    path = experiments_path(with_experiments)
+    before = path.read_bytes()
+    write_experiments_report(with_experiments, load_config(with_experiments.config_path))
+    assert path.read_bytes() == before
