@@ -2,10 +2,12 @@
 
 The generic decoders of rosbags and mcap_ros2 build one Python object per message and per joint,
 which costs far more than reading the file. A skeleton message's layout is fixed up to the
-lengths of its strings, so all messages of a channel can be decoded together: their bytes are
-concatenated into one buffer, and every field is gathered for all messages at once with fancy
-indexing, one field at a time. The only loop runs over the joints of a message (15), not over
-messages.
+lengths of its strings, so all messages of a channel can be decoded together. Messages of one
+length almost always share one layout (the same frame id, uuid length and joint names): their
+layout is parsed once from the first of them, checked for all of them at once (every length
+field must agree), and each field is copied out of the (n, length) byte array as a column.
+Messages of other layouts are gathered field by field at a cursor per message. The loops run
+over layouts and over the fields of a message (about 60), never over messages.
 
 Both serialisations are handled: ROS 2 CDR (little-endian, XCDR1: every primitive aligned to its
 size, relative to the end of the 4-byte encapsulation header; strings carry a trailing NUL) and
@@ -127,19 +129,8 @@ def _string_array(data: np.ndarray, offsets: np.ndarray, lengths: np.ndarray) ->
 
 
 def _decode_general(messages: list[bytes], ros1: bool) -> SkeletonColumns:
-    """Decode messages of any string lengths, gathering each field at per-message cursors.
-
-    Parameters
-    ----------
-    messages : list of bytes
-        The serialised messages of one channel, in log order.
-    ros1 : bool
-        True for ROS 1 serialisation, False for ROS 2 CDR.
-
-    Returns
-    -------
-    SkeletonColumns
-        One row per joint of every message that decoded; ``failed`` lists the others.
+    """:func:`decode_skeletons` for messages of any layout: every field is gathered at a cursor
+    per message, advanced field by field (slower than a shared layout, never wrong).
     """
     n = len(messages)
     buf = _Buffer(messages, ros1)
@@ -355,8 +346,9 @@ def _interleave_names(slots: list[tuple[np.ndarray, int]], n_messages: int) -> p
 def decode_skeletons(messages: list[bytes], ros1: bool) -> SkeletonColumns:
     """Decode serialised ``skeleton_tracker`` Skeleton (or skeleton_message) messages.
 
-    Messages are grouped by length; within a group, those that share the first message's
-    layout are read as one numpy record array. The rest go through the per-field gather.
+    Messages are grouped by length; within a group, those that share the first message's layout
+    (the same string lengths) are read field by field as columns of one (n, length) byte array.
+    The rest go through the per-message cursors of :func:`_decode_general`.
 
     Parameters
     ----------
