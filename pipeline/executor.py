@@ -5,13 +5,16 @@ outputs in input order, whichever worker produced them, so the tables a stage wr
 depend on the executor. Functions and inputs must be picklable.
 
 - ``local`` with 1 worker: serial, in this process (no pickling, easiest to debug);
-- ``local`` with N workers: a ``ProcessPoolExecutor`` of N processes;
+- ``local`` with N workers: a ``ProcessPoolExecutor`` of N spawned processes, started once and
+  kept for the life of the process;
 - ``dask``: a ``distributed`` client of the cluster at ``--scheduler ADDRESS``, or of a
-  ``LocalCluster`` of N single-threaded worker processes when no address is given.
+  ``LocalCluster`` of N single-threaded worker processes when no address is given; also kept
+  for the life of the process.
 """
 
 from __future__ import annotations
 
+import atexit
 import logging
 import multiprocessing
 import os
@@ -20,7 +23,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 from pipeline.errors import PipelineError
 
@@ -150,11 +153,50 @@ class ManagedExecutor:
         self.executor.close()
 
 
+class SharedPool:
+    """A process pool kept for the life of this process, so that the stages of a night (and
+    the nights of a backfill) do not each pay for starting worker processes."""
+
+    _pools: ClassVar[dict[int, PoolExecutor]] = {}
+
+    def __init__(self, workers: int) -> None:
+        if workers not in self._pools:
+            self._pools[workers] = PoolExecutor(workers)
+            atexit.register(self._pools[workers].close)
+        self._pool = self._pools[workers]
+
+    def imap(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        return self._pool.imap(function, items)
+
+    def close(self) -> None:
+        pass  # shut down at exit
+
+
+class SharedDask:
+    """A Dask client (and its LocalCluster) kept for the life of this process, like
+    :class:`SharedPool`: a local cluster takes seconds to start."""
+
+    _clients: ClassVar[dict[tuple[int, str | None], DaskExecutor]] = {}
+
+    def __init__(self, workers: int, scheduler: str | None) -> None:
+        key = (workers, scheduler)
+        if key not in self._clients:
+            self._clients[key] = DaskExecutor(workers, scheduler)
+            atexit.register(self._clients[key].close)
+        self._dask = self._clients[key]
+
+    def imap(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        return self._dask.imap(function, items)
+
+    def close(self) -> None:
+        pass  # closed at exit
+
+
 def open_executor(spec: ExecutorSpec, tasks: int | None = None) -> ManagedExecutor:
     """The executor ``spec`` asks for; serial when there is one worker or at most one task."""
     if spec.kind == "dask":
-        return ManagedExecutor(DaskExecutor(spec.worker_count, spec.scheduler))
+        return ManagedExecutor(SharedDask(spec.worker_count, spec.scheduler))
     workers = spec.worker_count if tasks is None else min(spec.worker_count, tasks)
     if workers <= 1:
         return ManagedExecutor(SerialExecutor())
-    return ManagedExecutor(PoolExecutor(workers))
+    return ManagedExecutor(SharedPool(workers))
