@@ -2,9 +2,13 @@
 
 - **Random** assignment: each document gets a cluster uniformly at random; the metrics are the
   mean of 10 runs. It is the floor: V-measure near 0 on a large corpus.
-- **k-means** on the tf-idf rows (unit length, so Euclidean distance ranks like cosine): k at
-  the elbow of the inertia against k (unless given), then the mean of 10 runs, each from its own
-  random initialisation, as in the paper.
+- **k-means** on the rows of the term-frequency matrix, as in the paper: the "simple" method,
+  which weighs every codeword alike and sees a long observation far from a short one of the same
+  activity. The experiments set k to LSA's rank, "the optimum number found using the eigenvalue
+  decomposition" (the paper); here k is otherwise the elbow of the inertia against k. The mean of
+  10 runs, each from its own random initialisation. ``features="tfidf"`` clusters unit tf-idf
+  rows instead (spherical k-means in effect): a much stronger baseline than the paper's, which
+  on the simulated week beats LSA (V-measure 0.80 against 0.70, where raw rows give 0.51).
 - **Linear SVM**, supervised, the ceiling: ``LinearSVC`` on tf-idf rows, 5-fold stratified
   cross-validation; each document's prediction comes from the fold that did not train on it.
   The tf-idf weighting is fitted inside each fold (a pipeline), so the held-out documents do not
@@ -147,8 +151,8 @@ def random_baseline(labels: ArrayLike | None, *, n_clusters: int | None = None,
 
 def kmeans_baseline(X: sp.spmatrix | NDArray, labels: ArrayLike | None, *,
                     n_clusters: int | None = None, max_clusters: int = 20, n_runs: int = 10,
-                    seed: int = 0) -> KMeansResult:
-    """k-means on the tf-idf rows, k at the elbow of the inertia, scored over ``n_runs`` runs.
+                    features: str = "counts", seed: int = 0) -> KMeansResult:
+    """k-means on the term-frequency rows, scored over ``n_runs`` runs.
 
     Parameters
     ----------
@@ -157,12 +161,16 @@ def kmeans_baseline(X: sp.spmatrix | NDArray, labels: ArrayLike | None, *,
     labels : array-like of shape (n_documents,)
     n_clusters : int, optional
         k; by default the elbow of the inertia over k = 1 ... max_clusters.
+    features : {"counts", "tfidf"}, default "counts"
+        What is clustered: the rows of counts (the paper's baseline) or the unit tf-idf rows.
     max_clusters : int, default 20
         The largest k tried for the elbow (capped at the number of documents).
     n_runs : int, default 10
     seed : int, default 0
     """
-    weighted = tfidf(X)
+    if features not in ("counts", "tfidf"):
+        raise InvalidParameterError("features", features, '"counts" or "tfidf"')
+    weighted = tfidf(X) if features == "tfidf" else check_matrix(X)
     n_documents = weighted.shape[0]
     labels = check_labels(labels, n_documents, what="the k-means baseline")
     _check_runs(n_runs)

@@ -11,8 +11,10 @@ sensitivity study (Table 2) is :mod:`pipeline.experiments_sensitivity`.
 Topic counts (a decision; the paper says "the optimal values found [at the elbow] are ... 11 for
 the Mobile Robot Dataset", which is also its number of classes): LDA gets K = the number of
 distinct annotated labels among the clip documents, so that LDA is judged on its topics rather
-than on a rank estimate; the LSA rank and the k-means k are picked at their elbows as the paper
-does (``models.lsa_rank`` fixes the rank instead), and the elbow's scree data are reported.
+than on a rank estimate; the LSA rank is picked at the elbow as the paper does
+(``models.lsa_rank`` fixes the rank instead), and the elbow's scree data are reported. k-means
+clusters the rows of the term-frequency matrix with k = that rank, the paper's baseline ("the
+number of clusters is set to the optimum number found using the eigenvalue decomposition").
 The random baseline draws from K clusters too.
 
 Where runs are stored (a rule): experiments are not tied to one night, so each run is written

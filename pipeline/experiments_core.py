@@ -178,12 +178,13 @@ def fit_method(method: str, corpus: Corpus, labels: NDArray | None,
         return MethodResult("random", {"n_clusters": result.n_clusters, "n_runs": 10,
                                        "seed": settings.seed}, result.n_clusters, result.scores)
     if method == "kmeans":
-        km = kmeans_baseline(X, labels, seed=settings.seed)
-        scree = {"k": km.ks.astype(float).tolist(), "inertia": km.inertia.tolist()}
+        # The paper's k: "the optimum number found using the eigenvalue decomposition", LSA's.
+        rank = LSA(n_components=settings.lsa_rank, seed=settings.seed).fit(X).rank_
+        km = kmeans_baseline(X, labels, n_clusters=rank, seed=settings.seed)
         params = {"n_clusters": km.n_clusters, "n_runs": 10, "seed": settings.seed,
-                  "elbow": km.elbow.reason if km.elbow else "fixed"}
+                  "features": "counts", "elbow": "LSA rank"}
         return MethodResult("kmeans", params, km.n_clusters, km.scores,
-                            doc_topic=np.eye(km.n_clusters)[km.assignment], scree=scree)
+                            doc_topic=np.eye(km.n_clusters)[km.assignment])
     if method == "lsa":
         lsa = LSA(n_components=settings.lsa_rank, seed=settings.seed).fit(X)
         scores = (score_assignment(labels, dominant_topics(lsa.doc_topic_, threshold=None))

@@ -86,8 +86,6 @@ def exp1_lines(result: Exp1Result) -> list[str]:
     if lsa.scree:
         lines.append(_scree("LSA singular values", lsa.scree["singular_values"]))
         lines.append(_scree("LSA ||C - C_r||^2, r = 1..", lsa.scree["approximation_error"]))
-    if km.scree.get("k"):
-        lines.append(_scree("k-means inertia, k = 1..", km.scree["inertia"]))
     v = {m: result.results[m].scores.v_measure if result.results[m].scores else float("nan")
          for m in METHODS}
     order = (v["random"] < v["kmeans"] < min(v["lsa"], v["lda"])

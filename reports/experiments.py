@@ -255,7 +255,8 @@ def _scree_section(sets: dict[str, dict[str, Run]]) -> str:
                                 "singular value")
             shown.append(html.figure(png, "LSA scree plot with its elbow",
                                      f"LSA: the elbow picks rank {lsa.topics} "
-                                     f"({lsa.params.get('elbow', 'fixed')})."))
+                                     f"({lsa.params.get('elbow', 'fixed')}); k-means "
+                                     f"takes k = {km.topics if km else lsa.topics}."))
             if s.get("approximation_error"):
                 err = s["approximation_error"]
                 png = figures.scree(range(1, len(err) + 1), err, lsa.topics,
@@ -263,13 +264,6 @@ def _scree_section(sets: dict[str, dict[str, Run]]) -> str:
                                     "squared error")
                 shown.append(html.figure(png, "LSA approximation error by rank",
                                          "The error of the rank-r approximation."))
-        if km is not None and km.params.get("scree", {}).get("k"):
-            s = km.params["scree"]
-            png = figures.scree(s["k"], s["inertia"], km.topics,
-                                f"k-means inertia ({source} objects)", "k", "inertia")
-            shown.append(html.figure(png, "k-means scree plot with its elbow",
-                                     f"k-means: the elbow picks k = {km.topics} "
-                                     f"({km.params.get('elbow', 'fixed')})."))
         if shown:
             parts.append(f"<h3>{html.esc(source)} key objects</h3>" + html.pair(*shown))
     return "\n".join(parts) or html.para("The runs hold no scree data.", "note")

@@ -63,7 +63,7 @@ def test_exp1_prints_table_and_writes_runs_once(root: Path, capsys) -> None:
     code, out, err = _awh(capsys, "--warehouse", str(root), "experiment", "exp1")
     assert code == 0, err
     assert "v_measure" in out and "(0.71)" in out and "LSA rank" in out
-    assert "LSA singular values" in out and "k-means inertia" in out
+    assert "LSA singular values" in out and "(LSA rank)" in out
     wh = Warehouse(root)
     first = _gold_rows(wh, "exp1:")
     runs = wh.read_partition("model_runs", DAYS[-1])

@@ -48,7 +48,7 @@ def test_experiments_are_shown_beside_the_paper(with_experiments) -> None:
     exp2a = _section(text, "exp2a")
     assert f"{PAPER_EXP2A['lda']:.2f}" in exp2a and "not run yet" not in exp2a
     # k-means, LSA and LDA at least (the SVM needs two clips of every label).
-    for anchor, figures in (("confusion", 6), ("scree", 3), ("exp2a", 2), ("exp2b", 2)):
+    for anchor, figures in (("confusion", 6), ("scree", 2), ("exp2a", 2), ("exp2b", 2)):
         body = _section(text, anchor)
         assert body.count("data:image/png;base64,") >= figures, anchor
     assert "normalised by label" in text and "normalised by topic" in text
