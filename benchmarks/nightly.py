@@ -19,7 +19,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from pipeline.nightly import STAGES
 from simulate.api import SimulationParams, simulate
+from warehouse.ledger import RunLedger
 
 START = dt.date(2026, 12, 7)
 NIGHT = """
@@ -64,12 +66,24 @@ def main() -> None:
             rss = int(result.stderr.rsplit("peak_rss_kib", 1)[1].split()[0]) / 1024
             nights.append((date, seconds, rss))
             print(f"{date!s:<12} {seconds:8.1f} {rss:9.0f}")
+        _print_stages(warehouse, [d for d, _, _ in nights])
         first, last = nights[0], nights[-1]
         # Night 1 seeds with Gibbs instead of a VB update: compare with night 2 as well.
         second = nights[1] if len(nights) > 1 else first
         print(f"night {len(nights)} / night 1: time {last[1] / first[1]:.2f}, peak memory "
               f"{last[2] / first[2]:.2f}; / night 2: time {last[1] / second[1]:.2f}, peak "
               f"memory {last[2] / second[2]:.2f} (goal: time <= 1.3, memory flat)")
+
+
+def _print_stages(warehouse: Path, dates: list[dt.date]) -> None:
+    """Seconds per stage of each night, from the run ledger: where growth would show first."""
+    records = RunLedger(warehouse / "runs").read().to_pylist()
+    stages = [s for s in STAGES if any(r["stage"] == s for r in records)]
+    seconds = {(r["partition_date"], r["stage"]): (r["finished_ns"] - r["started_ns"]) / 1e9
+               for r in records if r["finished_ns"] is not None}
+    print(f"{'night':<12}" + "".join(f"{s:>11}" for s in stages))
+    for date in dates:
+        print(f"{date!s:<12}" + "".join(f"{seconds.get((date, s), 0.0):11.2f}" for s in stages))
 
 
 if __name__ == "__main__":

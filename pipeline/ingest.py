@@ -20,8 +20,9 @@ import pyarrow as pa
 from ingest.api import IngestOptions, SourceResult, finish, read_source
 from ingest.sources import Source, discover, file_id_of
 from pipeline.config import Config
-from pipeline.executor import ExecutorSpec, open_executor
+from pipeline.executor import Executor, ExecutorSpec, open_executor
 from pipeline.progress import StageProgress
+from pipeline.source_hashes import SourceHashes, stat_key
 from pipeline.workspace import StageRun
 from warehouse.lake import Warehouse
 from warehouse.ledger import fingerprint
@@ -133,6 +134,17 @@ def _hash_task(source: Source) -> tuple[str, int]:
     return source.sha256(), source.size()
 
 
+def _hashes(pool: Executor, sources: list[Source], keys: list[str],
+            remembered: SourceHashes | None) -> list[tuple[str, int]]:
+    """(sha256, size) of each source: remembered where its files stat as before, else read."""
+    cached = [remembered.get(s, k) if remembered else None
+              for s, k in zip(sources, keys, strict=True)]
+    unknown = [s for s, sha in zip(sources, cached, strict=True) if sha is None]
+    fresh = iter(pool.imap(_hash_task, unknown))
+    return [(sha, source.size()) if sha is not None else next(fresh)
+            for source, sha in zip(sources, cached, strict=True)]
+
+
 def _ingest_task(task: tuple[str, Source, str, IngestOptions]) -> SourceOutcome:
     return ingest_source(*task)
 
@@ -150,8 +162,13 @@ def run_ingest(run: StageRun, config: Config, paths: list[Path],
     spec = executor or ExecutorSpec(workers=config.ingest.workers)
     summary = IngestSummary()
     known = {} if force else ingested_hashes(warehouse)
+    remembered = SourceHashes(warehouse)
+    keys = [stat_key(source) for source in sources]
     with open_executor(spec, tasks=len(sources)) as pool:
-        hashes = list(pool.imap(_hash_task, sources))
+        hashes = _hashes(pool, sources, keys, None if force else remembered)
+        for source, key, (sha256, _) in zip(sources, keys, hashes, strict=True):
+            remembered.put(source, key, sha256)
+        remembered.save()
         todo: list[tuple[Source, str]] = []
         for source, (sha256, size) in zip(sources, hashes, strict=True):
             earlier = known.get(sha256)

@@ -108,10 +108,13 @@ def _whole_corpus(warehouse: Warehouse, date: dt.date):
                         documents=doc_ids)
 
 
-def _codeword_texts(warehouse: Warehouse) -> dict[int, str]:
+def _codeword_texts(warehouse: Warehouse, ids: np.ndarray) -> dict[int, str]:
+    """The texts of codewords ``ids`` (only those: the codebook grows every night)."""
+    wanted = pa.array(np.unique(ids), pa.int64())
     texts: dict[int, str] = {}
     for day in warehouse.partitions("codebook"):
-        table = warehouse.read_partition("codebook", day)
+        table = warehouse.read_partition("codebook", day, ["codeword_id", "text"])
+        table = table.filter(pc.is_in(table["codeword_id"], value_set=wanted))
         texts.update(zip(table["codeword_id"].to_pylist(), table["text"].to_pylist(),
                          strict=True))
     return texts
@@ -233,13 +236,14 @@ def run_model(run: StageRun, config: Config, date: dt.date) -> ModelSummary:
     _save(model, warehouse, date)
     summary.stale_marked = _mark_later_stale(warehouse, date)
 
-    texts = _codeword_texts(warehouse)
     vocabulary = model.vocabulary_
     topic_word = model.topic_word()
     topic_ids = model.topic_ids_
+    tops = np.argsort(-topic_word, axis=1, kind="stable")[:, :TOP_WORDS]
+    texts = _codeword_texts(warehouse, vocabulary[tops.ravel()])
     names, word_rows = {}, []
     for k, topic in enumerate(topic_ids.tolist()):
-        top = np.argsort(-topic_word[k], kind="stable")[:TOP_WORDS]
+        top = tops[k]
         names[topic] = topic_name([texts.get(int(vocabulary[i]), "") for i in top],
                                   topic_word[k, top])
         word_rows.append(pa.table({

@@ -156,7 +156,7 @@ def _document_row(doc: Document, stamps_ns: np.ndarray) -> dict:
 
 
 def _earlier_codewords(warehouse: Warehouse, date: dt.date) -> np.ndarray:
-    ids = [warehouse.read_partition("codebook", day)["codeword_id"].to_numpy()
+    ids = [warehouse.read_partition("codebook", day, ["codeword_id"])["codeword_id"].to_numpy()
            for day in warehouse.partitions("codebook") if day < date]
     return np.concatenate(ids) if ids else np.zeros(0, np.int64)
 

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import datetime as dt
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -181,16 +182,22 @@ class Warehouse:
             return []
         return sorted(p for p in directory.glob("*.parquet") if not p.name.startswith("."))
 
-    def read_partition(self, table: str, date: dt.date | str) -> pa.Table:
+    def read_partition(self, table: str, date: dt.date | str,
+                       columns: Sequence[str] | None = None) -> pa.Table:
         """All rows of one partition (every source file), in the table's schema.
 
+        ``columns`` reads only those (Parquet is columnar: the others are not read at all).
         An absent partition reads as an empty table.
         """
         spec = table_spec(table)
+        schema = spec.schema
+        if columns is not None:
+            schema = pa.schema([schema.field(name) for name in columns])
         files = self.partition_files(table, date)
         if not files:
-            return spec.schema.empty_table()
-        parts = [pq.read_table(path, schema=spec.schema) for path in files]
+            return schema.empty_table()
+        parts = [pq.read_table(path, schema=schema, columns=list(schema.names))
+                 for path in files]
         return pa.concat_tables(parts)
 
     def describe(self, table: str) -> list[PartitionInfo]:
