@@ -61,7 +61,9 @@ def main() -> None:
                                      str(inbox), "-j", "1"], capture_output=True, text=True)
             seconds = time.perf_counter() - begin
             if result.returncode != 0:
-                print(f"night {date} failed: {result.stderr.strip().splitlines()[-1]}")
+                errors = [line for line in result.stderr.splitlines()
+                          if line.strip() and not line.startswith("peak_rss_kib")]
+                print(f"night {date} failed: {errors[-1] if errors else result.returncode}")
                 return
             rss = int(result.stderr.rsplit("peak_rss_kib", 1)[1].split()[0]) / 1024
             nights.append((date, seconds, rss))
