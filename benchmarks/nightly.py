@@ -3,7 +3,10 @@
 Each day's log is moved into the inbox before its night, as a robot would upload it, and the
 night runs as its own process so that its peak memory can be read. The issue's goal: night 30
 takes at most 1.3 times night 1, and peak memory stays flat (work grows with the day, not with
-the history). Prints every night and the ratios; asserts nothing.
+the history). Prints every night (wall and CPU seconds, peak memory), the seconds of each
+stage from the run ledger, and the ratios, also as medians of the first and last five nights
+(single nights are noisy on a shared machine); asserts nothing. The inbox keeps every earlier
+day's file, as an inbox nobody empties would.
 
     python -m benchmarks.nightly [--days 30]
 """
@@ -12,7 +15,9 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import resource
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -49,32 +54,50 @@ def main() -> None:
         subprocess.run([*awh, "objects", "import", str(logs / "ground_truth" /
                                                       "key_objects.yaml"),
                         "--date", START.isoformat()], check=True, capture_output=True)
-        print(f"{'night':<12} {'seconds':>8} {'peak MiB':>9}")
+        print(f"{'night':<12} {'seconds':>8} {'cpu s':>7} {'peak MiB':>9}")
         nights = []
         for k in range(args.days):
             date = START + dt.timedelta(days=k)
             for path in sorted((logs / "robot_1" / date.isoformat()).iterdir()):
                 shutil.move(str(path), inbox / path.name)
-            begin = time.perf_counter()
+            begin, cpu_begin = time.perf_counter(), _children_cpu()
             result = subprocess.run([sys.executable, "-c", NIGHT, "--warehouse", str(warehouse),
                                      "nightly", "--date", date.isoformat(), "--inbox",
                                      str(inbox), "-j", "1"], capture_output=True, text=True)
-            seconds = time.perf_counter() - begin
+            seconds, cpu = time.perf_counter() - begin, _children_cpu() - cpu_begin
             if result.returncode != 0:
                 errors = [line for line in result.stderr.splitlines()
                           if line.strip() and not line.startswith("peak_rss_kib")]
                 print(f"night {date} failed: {errors[-1] if errors else result.returncode}")
                 return
             rss = int(result.stderr.rsplit("peak_rss_kib", 1)[1].split()[0]) / 1024
-            nights.append((date, seconds, rss))
-            print(f"{date!s:<12} {seconds:8.1f} {rss:9.0f}")
-        _print_stages(warehouse, [d for d, _, _ in nights])
-        first, last = nights[0], nights[-1]
-        # Night 1 seeds with Gibbs instead of a VB update: compare with night 2 as well.
-        second = nights[1] if len(nights) > 1 else first
-        print(f"night {len(nights)} / night 1: time {last[1] / first[1]:.2f}, peak memory "
-              f"{last[2] / first[2]:.2f}; / night 2: time {last[1] / second[1]:.2f}, peak "
-              f"memory {last[2] / second[2]:.2f} (goal: time <= 1.3, memory flat)")
+            nights.append((date, seconds, cpu, rss))
+            print(f"{date!s:<12} {seconds:8.1f} {cpu:7.1f} {rss:9.0f}")
+        _print_stages(warehouse, [night[0] for night in nights])
+        _print_ratios(nights)
+
+
+def _children_cpu() -> float:
+    """CPU seconds (user + system) of the finished child processes: steadier than wall time."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _print_ratios(nights: list[tuple[dt.date, float, float, float]]) -> None:
+    first, last = nights[0], nights[-1]
+    # Night 1 seeds with Gibbs instead of a VB update: compare with night 2 as well.
+    second = nights[1] if len(nights) > 1 else first
+    print(f"night {len(nights)} / night 1: time {last[1] / first[1]:.2f}, cpu "
+          f"{last[2] / first[2]:.2f}, peak memory {last[3] / first[3]:.2f}; / night 2: time "
+          f"{last[1] / second[1]:.2f}, cpu {last[2] / second[2]:.2f}, peak memory "
+          f"{last[3] / second[3]:.2f} (goal: time <= 1.3, memory flat)")
+    if len(nights) >= 10:
+        # Single nights are noisy on a shared machine: the medians of the first and last five.
+        head, tail = nights[:5], nights[-5:]
+        ratio = [statistics.median(n[i] for n in tail) / statistics.median(n[i] for n in head)
+                 for i in (1, 2, 3)]
+        print(f"median of the last 5 nights / first 5: time {ratio[0]:.2f}, cpu {ratio[1]:.2f}, "
+              f"peak memory {ratio[2]:.2f}")
 
 
 def _print_stages(warehouse: Path, dates: list[dt.date]) -> None:
