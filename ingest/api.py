@@ -24,7 +24,7 @@ from ingest import convert
 from ingest.decode import Decoders, NoDefinitionError
 from ingest.errors import DamagedSourceError, NotALogError
 from ingest.mcap_reader import McapReader
-from ingest.reader import Connection, LogReader
+from ingest.reader import Connection, LogReader, MessageBatch, Payloads
 from ingest.roles import SKELETON_TYPES, Role, role_of
 from ingest.skeleton_decoder import decode_skeletons
 from ingest.sources import Source, SourceFormat, file_id_of
@@ -135,13 +135,10 @@ def read_source(source: Source, options: IngestOptions, sha256: str | None = Non
     try:
         reader = _reader(source)
         result.format = reader.format
-        grouped: dict[Connection, tuple[list[int], list[bytes]]] = defaultdict(
-            lambda: ([], []))
+        grouped: dict[Connection, list[MessageBatch]] = defaultdict(list)
         try:
             for batch in reader.batches():
-                times, payloads = grouped[batch.connection]
-                times.extend(batch.log_times)
-                payloads.extend(batch.payloads)
+                grouped[batch.connection].append(batch)
         except DamagedSourceError as err:
             result.status, result.error = "partial", err.reason
         result.profile = reader.profile
@@ -154,8 +151,10 @@ def read_source(source: Source, options: IngestOptions, sha256: str | None = Non
     rows: dict[str, list] = defaultdict(list)
     letters: list[dict] = []
     decoders = Decoders()
-    for connection, (times, payloads) in grouped.items():
-        _decode_connection(result, connection, times, payloads, decoders, options, rows, letters)
+    for connection, batches in grouped.items():
+        times = np.concatenate([b.log_times for b in batches])
+        _decode_connection(result, connection, times, Payloads.of_batches(batches), decoders,
+                           options, rows, letters)
     return finish(result, rows, letters, options)
 
 
@@ -167,14 +166,16 @@ def _count(result: SourceResult, connection: Connection, role: Role | None) -> T
     return result.topics[key]
 
 
-def _decode_connection(result: SourceResult, connection: Connection, times: list[int],
-                       payloads: list[bytes], decoders: Decoders, options: IngestOptions,
+def _decode_connection(result: SourceResult, connection: Connection, times: np.ndarray,
+                       payloads: Payloads, decoders: Decoders, options: IngestOptions,
                        rows: dict[str, list], letters: list[dict]) -> None:
+    """Decode one connection's messages (log ``times``, int64 ns, shape (n,)) into ``rows``
+    (per table) and ``letters`` (dead letters)."""
     role = role_of(connection.topic, connection.msgtype, options.topic_roles)
     counts = _count(result, connection, role)
     counts.messages += len(times)
-    if times:
-        first, last = min(times), max(times)
+    if len(times):
+        first, last = int(times.min()), int(times.max())
         result.first_time_ns = first if result.first_time_ns is None else min(
             result.first_time_ns, first)
         result.last_time_ns = last if result.last_time_ns is None else max(
@@ -185,14 +186,14 @@ def _decode_connection(result: SourceResult, connection: Connection, times: list
     def dead(index: list[int] | np.ndarray, error: str) -> None:
         counts.dead_letters += len(index)
         letters.extend({"file_id": result.file_id, "topic": connection.topic,
-                        "log_time_ns": times[i], "msgtype": connection.msgtype,
+                        "log_time_ns": int(times[i]), "msgtype": connection.msgtype,
                         "error": error} for i in index)
 
     pending = list(range(len(times)))
     if role is Role.SKELETON and connection.msgtype in SKELETON_TYPES and \
             connection.encoding in ("cdr", "ros1"):
         fast = decode_skeletons(payloads, ros1=connection.encoding == "ros1")
-        rows["_skeleton_fast"].append((connection, np.asarray(times, np.int64), fast))
+        rows["_skeleton_fast"].append((connection, times, fast))
         pending = fast.failed.tolist()
     if not pending:
         return
@@ -204,7 +205,7 @@ def _decode_connection(result: SourceResult, connection: Connection, times: list
     decoded = []
     for i in pending:
         try:
-            decoded.append((times[i], decoder(payloads[i])))
+            decoded.append((int(times[i]), decoder(payloads[i])))
         except Exception as err:  # any decoder failure is a dead letter
             dead([i], f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}")
     if role is Role.SKELETON:
@@ -230,30 +231,42 @@ def _repeated(text: str, n: int) -> pa.Array:
 
 
 def _skeleton_table(file_id: str, parts: list) -> pa.Table:
+    """The rows of the fast skeleton decoder's parts (connection, log times, columns), with
+    missing joints masked."""
     tables = []
     for connection, times, fast in parts:
         n = len(fast.message_index)
-        x, y, z = fast.xyz[:, 0], fast.xyz[:, 1], fast.xyz[:, 2]
         tables.append(pa.table({
             "file_id": _repeated(file_id, n),
             "topic": _repeated(connection.topic, n),
             "log_time_ns": times[fast.message_index], "stamp_ns": fast.stamp_ns,
             "uuid": fast.uuid, "user_id": fast.user_id, "frame_id": fast.frame_id,
-            "joint": fast.joint, "x": x, "y": y, "z": z, "confidence": fast.confidence,
+            "joint": fast.joint,
+            **_masked_joints(fast.xyz[:, 0], fast.xyz[:, 1], fast.xyz[:, 2], fast.confidence),
         }))
     return pa.concat_tables(tables)
 
 
+def _masked_joints(x: np.ndarray, y: np.ndarray, z: np.ndarray,
+                   confidence: np.ndarray) -> dict[str, pa.Array]:
+    """Columns x, y, z (float64, metres) and confidence (float32 or float64, NaN where
+    unknown), each shape (n,), as Arrow arrays in which a joint with confidence 0 or
+    non-finite coordinates is NULL, not zeros (DESIGN §7)."""
+    missing = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(z)) | ~(confidence > 0)
+    columns = {name: pa.array(values, pa.float64(), mask=missing)
+               for name, values in (("x", x), ("y", y), ("z", z))}
+    columns["confidence"] = pa.array(confidence.astype(np.float32, copy=False), pa.float32(),
+                                     mask=~np.isfinite(confidence))
+    return columns
+
+
 def _mask_missing_joints(table: pa.Table) -> pa.Table:
-    """Joints with confidence 0 or non-finite coordinates become NULL, not zeros (DESIGN §7)."""
+    """``table`` (skeleton_joints rows built one by one) with missing joints masked."""
     x, y, z = (table.column(k).to_numpy() for k in "xyz")
     confidence = table.column("confidence").to_numpy(zero_copy_only=False).astype(np.float64)
-    missing = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(z)) | ~(confidence > 0)
-    for name, values in (("x", x), ("y", y), ("z", z)):
-        table = table.set_column(table.schema.get_field_index(name), name,
-                                 pa.array(values, pa.float64(), mask=missing))
-    conf = pa.array(confidence.astype(np.float32), pa.float32(), mask=~np.isfinite(confidence))
-    return table.set_column(table.schema.get_field_index("confidence"), "confidence", conf)
+    for name, column in _masked_joints(x, y, z, confidence).items():
+        table = table.set_column(table.schema.get_field_index(name), name, column)
+    return table
 
 
 def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
@@ -263,8 +276,8 @@ def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
     ``dated`` holds tables that already carry their ``date`` (a Leeds folder's annotations).
     """
     tables: dict[str, pa.Table] = {}
-    skeleton_parts = [pa.Table.from_pylist(rows["skeleton_joints"],
-                                           schema=TABLES["skeleton_joints"].schema)] \
+    skeleton_parts = [_mask_missing_joints(pa.Table.from_pylist(
+        rows["skeleton_joints"], schema=TABLES["skeleton_joints"].schema))] \
         if rows.get("skeleton_joints") else []
     if rows.get("_skeleton_fast"):
         skeleton_parts.insert(0, _skeleton_table(result.file_id, rows["_skeleton_fast"]))
@@ -273,7 +286,7 @@ def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
         # its dictionary-encoded strings all the way to Parquet.
         joined = skeleton_parts[0] if len(skeleton_parts) == 1 else pa.concat_tables(
             [t.cast(TABLES["skeleton_joints"].schema) for t in skeleton_parts])
-        tables["skeleton_joints"] = _mask_missing_joints(joined)
+        tables["skeleton_joints"] = joined
     for name in ("tf", "robot_poses", "joint_states", "images", "point_clouds"):
         if rows.get(name):
             tables[name] = pa.Table.from_pylist(rows[name], schema=TABLES[name].schema)

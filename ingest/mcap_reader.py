@@ -1,16 +1,24 @@
 """MCAP files read as a stream, so that a truncated or corrupt file gives up what it holds.
 
 The summary section (and with it the index) is at the end of the file, which is exactly what a
-robot that lost power never wrote. So the file is read front to back. The walk over records is
-our own rather than the mcap library's ``StreamReader``: that reader builds a Python object for
-every record, message indexes included, which made it 3 to 4 times slower than the rest of
-ingest together. Here only the framing (opcode, length) is read for each record; Header, Schema,
-Channel and Chunk bodies are parsed with the mcap library's own record classes; message records
-become (log time, payload) pairs; index and summary records are skipped unread.
+robot that lost power never wrote. So the file is read front to back (memory-mapped, not read
+into memory). The walk over records is our own rather than the mcap library's
+``StreamReader``: that reader builds a Python object for every record, message indexes
+included, which made it 3 to 4 times slower than the rest of ingest together. Here the
+top-level records are framed one by one (a few per chunk); Header, Schema and Channel bodies
+are parsed with the mcap library's own record classes; a chunk's records are walked with numpy
+(:mod:`ingest.mcap_records`), using the MessageIndex records that follow the chunk as hints, and
+its messages become batches that point into the decompressed chunk: nothing is copied or built
+per message. Other index and summary records are skipped unread.
 
 A chunk whose decompression or CRC check fails is skipped with a warning and the chunks after it
 are still read. Damage to the framing itself (a length past the end of the file, a truncated
 record) ends the read with :class:`DamagedSourceError`.
+
+The mapping covers the file's size when the read starts: a file that grows meanwhile is read up
+to that size. A file truncated by another process while it is read faults the mapping (SIGBUS)
+and kills the worker, which fails the ingest run without a ``raw_files`` row, so the source is
+read again by the next run; upload into the inbox under a temporary name and rename when done.
 """
 
 from __future__ import annotations
@@ -22,19 +30,32 @@ from io import BytesIO
 from pathlib import Path
 
 import lz4.frame
+import numpy as np
 import zstandard
 from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, Header, Schema
+from mcap.records import Channel, Header, Schema
 
 from ingest.errors import DamagedSourceError
-from ingest.reader import Connection, MessageBatch
+from ingest.mcap_records import (
+    MESSAGE_HEADS,
+    MESSAGE_PREFIX,
+    RECORD_HEADER,
+    RECORD_HEADS,
+    RecordsError,
+    hint_offsets,
+    message_offsets,
+    same_size_run,
+)
+from ingest.reader import Connection, MessageBatch, window
 from ingest.roles import normalise_msgtype
 
 MAGIC = b"\x89MCAP0\r\n"
-_RECORD_HEADER = struct.Struct("<BQ")
-_MESSAGE_HEADER = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+_CHUNK_HEAD = struct.Struct("<QQQI")  # start time, end time, uncompressed size, crc
 _ENCODINGS = {"cdr": "cdr", "ros1": "ros1", "json": "json"}
+_PARSED = (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.HEADER)
+_MESSAGE_FIELDS = MESSAGE_PREFIX - RECORD_HEADER.size  # bytes of a message body before the data
 
 
 class McapReader:
@@ -48,54 +69,123 @@ class McapReader:
         self._warnings: list[str] = []
         self._schemas: dict[int, Schema] = {}
         self._connections: dict[int, Connection] = {}
+        self._zstd = zstandard.ZstdDecompressor()
 
     def warnings(self) -> list[str]:
         return list(self._warnings)
 
     def batches(self) -> Iterator[MessageBatch]:
         size = self.path.stat().st_size
-        with open(self.path, "rb") as stream:
-            if stream.read(len(MAGIC)) != MAGIC:
-                raise DamagedSourceError(self.path, "no MCAP magic at the start")
+        # np.memmap owns its mapping: batches of unchunked messages may point into it.
+        data = np.memmap(self.path, np.uint8, mode="r") if size else np.zeros(0, np.uint8)
+        if bytes(data[: len(MAGIC)]) != MAGIC:
+            raise DamagedSourceError(self.path, "no MCAP magic at the start")
+        heads = window(data, RECORD_HEADS)
+        # The last chunk, held back until the MessageIndex records after it have been seen.
+        pending: tuple[int, np.ndarray] | None = None
+        hints: list[np.ndarray] = []
+        pos = len(MAGIC)
+        try:
             while True:
-                offset = stream.tell()
-                head = stream.read(_RECORD_HEADER.size)
-                if not head:
+                offset = pos
+                if pos == size:
                     raise DamagedSourceError(self.path, f"ends at byte {offset} without a footer")
-                if len(head) < _RECORD_HEADER.size:
+                if pos + RECORD_HEADER.size > size:
                     raise DamagedSourceError(self.path, f"truncated record at byte {offset}")
-                opcode, length = _RECORD_HEADER.unpack(head)
-                if length > size - stream.tell():
+                opcode, length = RECORD_HEADER.unpack_from(data, pos)
+                body, pos = pos + RECORD_HEADER.size, pos + RECORD_HEADER.size + length
+                if pos > size:
                     raise DamagedSourceError(
                         self.path, f"record at byte {offset} claims {length} bytes, past the end")
+                if opcode == Opcode.MESSAGE_INDEX:
+                    if pending is not None:
+                        hints.append(hint_offsets(data, body, pos))
+                    continue
+                if pending is not None:
+                    chunk, pending = pending, None
+                    yield from self._chunk_batches(*chunk, hints)
+                    hints = []
                 if opcode == Opcode.FOOTER:
                     return
-                if opcode not in (Opcode.CHUNK, Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL,
-                                  Opcode.HEADER):
-                    stream.seek(length, 1)  # indexes, statistics, attachments: not needed
-                    continue
-                body = stream.read(length)
-                try:
-                    yield from self._record(opcode, body)
-                except _ChunkError as err:
-                    self._warnings.append(f"skipped a corrupt chunk at byte {offset}: {err}")
-                except (struct.error, ValueError, UnicodeDecodeError) as err:
-                    raise DamagedSourceError(
-                        self.path, f"bad record at byte {offset}: {err}") from err
+                if opcode == Opcode.CHUNK:
+                    pending = self._open_chunk(data, offset, body, pos)
+                elif opcode == Opcode.MESSAGE:
+                    if length + RECORD_HEADER.size < MESSAGE_PREFIX:
+                        raise DamagedSourceError(self.path, f"bad record at byte {offset}: "
+                                                 "a message shorter than its header")
+                    # An unchunked file: the run of same-size messages from here, at once.
+                    record = pos - offset
+                    count = same_size_run(data, heads, offset, record)
+                    pos = offset + record * count
+                    yield from self._batches(data, offset + record * np.arange(count,
+                                                                               dtype=np.int64))
+                elif opcode in _PARSED:
+                    self._parse(offset, opcode, data[body:pos])
+                # Indexes, statistics, attachments: not needed.
+        except DamagedSourceError:
+            if pending is not None:  # a whole chunk before the damage: its messages count
+                chunk, pending = pending, None
+                yield from self._chunk_batches(*chunk, hints)
+            raise
 
-    def _record(self, opcode: int, body: bytes) -> Iterator[MessageBatch]:
-        if opcode == Opcode.CHUNK:
-            chunk = Chunk.read(ReadDataStream(BytesIO(body)))
-            yield from self._chunk_batches(_decompress(chunk))
-        elif opcode == Opcode.MESSAGE:
-            yield from self._chunk_batches(_RECORD_HEADER.pack(opcode, len(body)) + body)
-        elif opcode == Opcode.SCHEMA:
-            schema = Schema.read(ReadDataStream(BytesIO(body)))
-            self._schemas[schema.id] = schema
-        elif opcode == Opcode.CHANNEL:
-            self._add_channel(Channel.read(ReadDataStream(BytesIO(body))))
-        elif opcode == Opcode.HEADER:
-            self.profile = Header.read(ReadDataStream(BytesIO(body))).profile
+    def _open_chunk(self, data: np.ndarray, offset: int, body: int,
+                    stop: int) -> tuple[int, np.ndarray] | None:
+        """The decompressed records of the chunk at byte ``offset``, or None (and a warning)."""
+        try:
+            return offset, self._decompress(data, body, stop)
+        except _ChunkError as err:
+            self._warnings.append(f"skipped a corrupt chunk at byte {offset}: {err}")
+            return None
+
+    def _chunk_batches(self, offset: int, records: np.ndarray,
+                       hints: list[np.ndarray]) -> Iterator[MessageBatch]:
+        """The messages of one chunk's records, one batch per channel (first seen first)."""
+        def other(opcode: int, body: int, stop: int) -> None:
+            if opcode in _PARSED:
+                self._parse(offset, opcode, records[body:stop])
+
+        try:
+            starts = message_offsets(
+                records, np.concatenate(hints) if hints else np.zeros(0, np.int64), other)
+        except RecordsError as err:
+            self._warnings.append(f"skipped a corrupt chunk at byte {offset}: {err} of the chunk")
+            return
+        yield from self._batches(records, starts)
+
+    def _batches(self, data: np.ndarray, starts: np.ndarray) -> Iterator[MessageBatch]:
+        """Batches of the Message records at byte offsets ``starts`` (int64) of ``data``."""
+        if not len(starts):
+            return
+        heads = window(data, MESSAGE_HEADS)[starts]
+        channels = heads["channel_id"]
+        if (channels == channels[0]).all():
+            order: list[int] = [int(channels[0])]
+        else:
+            ids, first = np.unique(channels, return_index=True)
+            order = ids[np.argsort(first)].tolist()
+        for channel_id in order:
+            connection = self._connections.get(channel_id)
+            if connection is None:
+                continue  # a message before its channel: not decodable
+            mine = slice(None) if len(order) == 1 else channels == channel_id
+            yield MessageBatch(connection, heads["log_time"][mine].astype(np.int64), data,
+                               starts[mine] + MESSAGE_PREFIX,
+                               heads["length"][mine].astype(np.int64) - _MESSAGE_FIELDS)
+
+    def _parse(self, offset: int, opcode: int, body: np.ndarray) -> None:
+        """Header, Schema or Channel record ``body``, parsed with the mcap library's classes."""
+        stream = ReadDataStream(BytesIO(body.tobytes()))
+        try:
+            if opcode == Opcode.SCHEMA:
+                schema = Schema.read(stream)
+                self._schemas[schema.id] = schema
+            elif opcode == Opcode.CHANNEL:
+                self._add_channel(Channel.read(stream))
+            else:
+                self.profile = Header.read(stream).profile
+        except (struct.error, ValueError, UnicodeDecodeError, McapError) as err:
+            raise DamagedSourceError(self.path, f"bad record at byte {offset}: "
+                                     f"{err or type(err).__name__}") from err
 
     def _add_channel(self, channel: Channel) -> None:
         schema = self._schemas.get(channel.schema_id)
@@ -105,56 +195,40 @@ class McapReader:
         self._connections[channel.id] = Connection(channel.id, channel.topic,
                                                    normalise_msgtype(name), encoding, definition)
 
-    def _chunk_batches(self, records: bytes) -> Iterator[MessageBatch]:
-        """The messages of a chunk's records, one batch per channel, in record order."""
-        batches: dict[int, MessageBatch] = {}
-        unpack_record, unpack_message = _RECORD_HEADER.unpack_from, _MESSAGE_HEADER.unpack_from
-        pos, end = 0, len(records)
-        while pos < end:
-            if pos + _RECORD_HEADER.size > end:
-                raise _ChunkError("a record header runs past the end of the chunk")
-            opcode, length = unpack_record(records, pos)
-            body = pos + _RECORD_HEADER.size
-            pos = body + length
-            if pos > end:
-                raise _ChunkError("a record runs past the end of the chunk")
-            if opcode == Opcode.MESSAGE:
-                channel_id, _, log_time, _ = unpack_message(records, body)
-                batch = batches.get(channel_id)
-                if batch is None:
-                    connection = self._connections.get(channel_id)
-                    if connection is None:
-                        continue  # a message before its channel: not decodable
-                    batch = batches[channel_id] = MessageBatch(connection, [], [])
-                batch.log_times.append(log_time)
-                batch.payloads.append(records[body + _MESSAGE_HEADER.size : pos])
-            elif opcode == Opcode.SCHEMA:
-                schema = Schema.read(ReadDataStream(BytesIO(records[body:pos])))
-                self._schemas[schema.id] = schema
-            elif opcode == Opcode.CHANNEL:
-                self._add_channel(Channel.read(ReadDataStream(BytesIO(records[body:pos]))))
-        yield from batches.values()
+    def _decompress(self, data: np.ndarray, body: int, stop: int) -> np.ndarray:
+        """The records of the Chunk record whose body is ``data[body:stop]``, decompressed and
+        CRC-checked, as uint8. The body is parsed here rather than with ``mcap.records.Chunk``,
+        which would copy the compressed bytes twice."""
+        try:
+            _, _, size, crc = _CHUNK_HEAD.unpack_from(data, body)
+            at = body + _CHUNK_HEAD.size
+            (name_length,) = struct.unpack_from("<I", data, at)
+            compression = bytes(data[at + 4 : at + 4 + name_length]).decode()
+            at += 4 + name_length
+            (records_length,) = struct.unpack_from("<Q", data, at)
+        except (struct.error, UnicodeDecodeError) as err:
+            raise _ChunkError(f"a chunk header that does not parse: {err}") from err
+        at += 8
+        if at + records_length > stop:
+            raise _ChunkError("a chunk whose records run past its end")
+        packed = memoryview(data[at : at + records_length])
+        try:
+            if compression == "zstd":
+                out = self._zstd.decompress(packed, max_output_size=size)
+            elif compression == "lz4":
+                out = lz4.frame.decompress(packed)
+            elif compression == "":
+                out = packed
+            else:
+                raise _ChunkError(f"unsupported compression {compression!r}")
+        except (zstandard.ZstdError, RuntimeError, ValueError) as err:
+            raise _ChunkError(f"{compression} decompression failed: {err}") from err
+        if len(out) != size:
+            raise _ChunkError(f"{len(out)} bytes where {size} were announced")
+        if crc != 0 and zlib.crc32(out) != crc:
+            raise _ChunkError("CRC mismatch")
+        return np.frombuffer(out, np.uint8)
 
 
 class _ChunkError(Exception):
     """A chunk that cannot be used; the chunks after it still can."""
-
-
-def _decompress(chunk: Chunk) -> bytes:
-    try:
-        if chunk.compression == "zstd":
-            data = zstandard.ZstdDecompressor().decompress(
-                chunk.data, max_output_size=chunk.uncompressed_size)
-        elif chunk.compression == "lz4":
-            data = lz4.frame.decompress(chunk.data)
-        elif chunk.compression == "":
-            data = chunk.data
-        else:
-            raise _ChunkError(f"unsupported compression {chunk.compression!r}")
-    except (zstandard.ZstdError, RuntimeError, ValueError) as err:
-        raise _ChunkError(f"{chunk.compression} decompression failed: {err}") from err
-    if len(data) != chunk.uncompressed_size:
-        raise _ChunkError(f"{len(data)} bytes where {chunk.uncompressed_size} were announced")
-    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
-        raise _ChunkError("CRC mismatch")
-    return data

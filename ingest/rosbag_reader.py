@@ -49,25 +49,25 @@ class RosbagReader:
                 if not self.ros1:
                     self.profile = "ros2"
             iterator = reader.messages()
-            batch: MessageBatch | None = None
+            # The messages of the batch being filled: its connection id, times and payloads.
+            current, times, payloads = -1, [], []
             while True:
                 try:
                     conn, timestamp, data = next(iterator)
                 except StopIteration:
                     break
                 except _READER_ERRORS as err:
-                    if batch is not None:
-                        yield batch
+                    if times:
+                        yield MessageBatch.of_bytes(connections[current], times, payloads)
                     raise DamagedSourceError(self.path, str(err).splitlines()[0]) from err
-                if batch is None or batch.connection.id != conn.id or \
-                        len(batch.log_times) >= _BATCH:
-                    if batch is not None:
-                        yield batch
-                    batch = MessageBatch(connections[conn.id], [], [])
-                batch.log_times.append(timestamp)
-                batch.payloads.append(bytes(data))
-            if batch is not None:
-                yield batch
+                if conn.id != current or len(times) >= _BATCH:
+                    if times:
+                        yield MessageBatch.of_bytes(connections[current], times, payloads)
+                    current, times, payloads = conn.id, [], []
+                times.append(timestamp)
+                payloads.append(bytes(data))
+            if times:
+                yield MessageBatch.of_bytes(connections[current], times, payloads)
         finally:
             reader.close()
 

@@ -2,12 +2,11 @@
 
 The generic decoders of rosbags and mcap_ros2 build one Python object per message and per joint,
 which costs far more than reading the file. A skeleton message's layout is fixed up to the
-lengths of its strings, so all messages of a channel can be decoded together. Messages of one
-length almost always share one layout (the same frame id, uuid length and joint names): their
-layout is parsed once from the first of them, checked for all of them at once (every length
-field must agree), and each field is copied out of the (n, length) byte array as a column.
-Messages of other layouts are gathered field by field at a cursor per message. The loops run
-over layouts and over the fields of a message (about 60), never over messages.
+lengths of its strings, so all messages of a channel can be decoded together: messages of one
+length almost always share one layout, which :mod:`ingest.skeleton_layout` reads as columns
+where the messages lie. Messages of other layouts are gathered here field by field at a cursor
+per message. The loops run over layouts and over the fields of a message (about 60), never over
+messages.
 
 Both serialisations are handled: ROS 2 CDR (little-endian, XCDR1: every primitive aligned to its
 size, relative to the end of the 4-byte encapsulation header; strings carry a trailing NUL) and
@@ -18,13 +17,15 @@ differs from the rest) is reported back so the caller can decode it with the gen
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pyarrow as pa
 
-_CDR_LE = (0, 1)  # encapsulation header bytes 0-1 of little-endian plain CDR
-_MAX_STRING = 1 << 16
+from ingest.reader import Payloads
+from ingest.skeleton_layout import CDR_LE, MAX_STRING, decode_layout, layout_of
+
 _LAYOUTS_PER_LENGTH = 8
 
 
@@ -101,7 +102,7 @@ class _Buffer:
     def string(self) -> tuple[np.ndarray, np.ndarray]:
         """Start offsets and lengths (without NUL) of a string field in every message."""
         length = self.scalar("<u4").astype(np.int64)
-        self.ok &= length <= _MAX_STRING
+        self.ok &= length <= MAX_STRING
         if not self.ros1:
             self.ok &= length >= 1  # CDR strings include their NUL
         length = np.where(self.ok, length, 0)
@@ -138,7 +139,7 @@ def _decode_general(messages: list[bytes], ros1: bool) -> SkeletonColumns:
         buf.ok &= buf.end - buf.start >= 4
         first = np.minimum(buf.start, max(len(buf.data) - 2, 0))
         if len(buf.data):
-            buf.ok &= (buf.data[first] == _CDR_LE[0]) & (buf.data[first + 1] == _CDR_LE[1])
+            buf.ok &= (buf.data[first] == CDR_LE[0]) & (buf.data[first + 1] == CDR_LE[1])
     else:
         buf.scalar("<u4")  # header.seq
     sec = buf.scalar("<i4" if not ros1 else "<u4").astype(np.int64)
@@ -188,171 +189,16 @@ def _decode_general(messages: list[bytes], ros1: bool) -> SkeletonColumns:
     )
 
 
-@dataclass(frozen=True)
-class _Layout:
-    """Byte offsets of every field in messages that share one layout (same string lengths)."""
-
-    length: int
-    stamp: tuple[int, int]  # offsets of sec and nanosec
-    frame_id: tuple[int, int]  # offset and length of the text
-    uuid: tuple[int, int]
-    user_id: int
-    joint_names: tuple[tuple[int, int], ...]
-    joint_xyz: tuple[int, ...]
-    joint_confidence: tuple[int, ...]
-    length_fields: tuple[tuple[int, int], ...]  # (offset, expected uint32 value)
-    cdr: bool  # the first two bytes must then be the little-endian encapsulation
-
-
-def _layout_of(message: bytes, ros1: bool) -> _Layout | None:
-    """Parse one message's layout, or None if it is not a well-formed skeleton message."""
-    origin = 0 if ros1 else 4
-    pos = origin
-    lengths: list[tuple[int, int]] = []
-
-    def align(size: int) -> None:
-        nonlocal pos
-        if not ros1:
-            pos = origin + (pos - origin + size - 1) // size * size
-
-    def take(size: int, alignment: int | None = None) -> int:
-        nonlocal pos
-        align(alignment or size)
-        at = pos
-        pos += size
-        if pos > len(message):
-            raise ValueError("past the end")
-        return at
-
-    def string() -> tuple[int, int]:
-        nonlocal pos
-        at = take(4)
-        size = int.from_bytes(message[at : at + 4], "little")
-        if size > _MAX_STRING or (not ros1 and size < 1):
-            raise ValueError("bad string length")
-        lengths.append((at, size))
-        text_at = pos
-        pos += size
-        if pos > len(message):
-            raise ValueError("past the end")
-        return text_at, size if ros1 else size - 1
-
-    try:
-        if not ros1 and tuple(message[:2]) != _CDR_LE:
-            return None
-        if ros1:
-            take(4)  # header.seq
-        stamp = (take(4), take(4))
-        frame_id = string()
-        uuid = string()
-        user_id = take(4)
-        count_at = take(4)
-        count = int.from_bytes(message[count_at : count_at + 4], "little")
-        lengths.append((count_at, count))
-        names, xyz, conf = [], [], []
-        for _ in range(count):
-            names.append(string())
-            xyz.append(take(24, alignment=8))
-            take(32, alignment=8)  # the orientation quaternion
-            conf.append(take(4))
-    except ValueError:
-        return None
-    if not 0 <= len(message) - pos <= (0 if ros1 else 7):
-        return None
-    return _Layout(len(message), stamp, frame_id, uuid, user_id, tuple(names), tuple(xyz),
-                   tuple(conf), tuple(lengths), cdr=not ros1)
-
-
-def _repeated_strings(values: np.ndarray, size: int, repeat: int) -> pa.Array:
-    """Strings from a fixed-width bytes array (each ``size`` bytes), each repeated ``repeat``
-    times, as a dictionary array: the few distinct values are decoded once."""
-    uniques, inverse = np.unique(values, return_inverse=True)
-    dictionary = pa.array([bytes(u[:size]).decode("utf-8", "replace") for u in uniques],
-                          pa.string())
-    indices = np.repeat(inverse.astype(np.int32).ravel(), repeat)
-    return pa.DictionaryArray.from_arrays(pa.array(indices), dictionary)
-
-
-def _gather(raw: np.ndarray, offsets: tuple[int, ...] | list[int], size: int,
-            dtype: str) -> np.ndarray:
-    """Fields of ``size`` bytes at ``offsets`` in every row of ``raw`` (n, L), as (n, k) dtype.
-
-    Each field is one strided slice copy (the loop runs over fields, never over messages); only
-    the fields' bytes are copied, not the whole messages.
-    """
-    out = np.empty((raw.shape[0], len(offsets) * size), np.uint8)
-    for k, at in enumerate(offsets):
-        out[:, k * size : (k + 1) * size] = raw[:, at : at + size]
-    return out.view(dtype)
-
-
-def _decode_group(messages: list[bytes], index: np.ndarray, layout: _Layout) -> tuple[
-        dict[str, object], np.ndarray]:
-    """Decode messages of one layout; returns columns of those that match it and the misfits."""
-    raw = np.frombuffer(b"".join(messages[i] for i in index), np.uint8).reshape(
-        len(index), layout.length)
-    offsets, expected = zip(*layout.length_fields, strict=True)
-    ok = (_gather(raw, offsets, 4, "<u4") == np.array(expected, np.uint32)).all(axis=1)
-    if layout.cdr:
-        ok &= (raw[:, 0] == _CDR_LE[0]) & (raw[:, 1] == _CDR_LE[1])
-    good = raw if ok.all() else raw[ok]
-    n_joints = len(layout.joint_names)
-    # Row order: message-major, joint-minor.
-    xyz = _gather(good, layout.joint_xyz, 24, "<f8").reshape(-1, 3)
-    confidence = _gather(good, layout.joint_confidence, 4, "<f4").ravel()
-    names = [(_gather(good, [at], size, f"S{max(size, 1)}")[:, 0] if size else
-              np.zeros(len(good), "S1"), size) for at, size in layout.joint_names]
-    sec = _gather(good, [layout.stamp[0]], 4, "<i4")[:, 0].astype(np.int64)
-    nanosec = _gather(good, [layout.stamp[1]], 4, "<u4")[:, 0].astype(np.int64)
-
-    def text(at_size: tuple[int, int]) -> pa.Array:
-        at, size = at_size
-        values = (_gather(good, [at], size, f"S{size}")[:, 0] if size
-                  else np.zeros(len(good), "S1"))
-        return _repeated_strings(values, size, n_joints)
-
-    columns = {
-        "message_index": np.repeat(index[ok], n_joints),
-        "stamp_ns": np.repeat(sec * 1_000_000_000 + nanosec, n_joints),
-        "frame_id": text(layout.frame_id),
-        "uuid": text(layout.uuid),
-        "user_id": np.repeat(_gather(good, [layout.user_id], 4, "<i4")[:, 0], n_joints),
-        "joint": _interleave_names(names, len(good)),
-        "xyz": xyz,
-        "confidence": confidence,
-    }
-    return columns, index[~ok]
-
-
-def _interleave_names(slots: list[tuple[np.ndarray, int]], n_messages: int) -> pa.Array:
-    """Joint names in message-major order, through a dictionary so that no bytes are gathered."""
-    if not slots:
-        return pa.array([], pa.string())
-    dictionary: dict[bytes, int] = {}
-    codes = np.empty((n_messages, len(slots)), np.int32)
-    for j, (names, size) in enumerate(slots):
-        first = names[0] if n_messages else b""
-        if n_messages and (names == first).all():
-            codes[:, j] = dictionary.setdefault(bytes(first[:size]), len(dictionary))
-        else:
-            uniques, inverse = np.unique(names, return_inverse=True)
-            lookup = np.array([dictionary.setdefault(bytes(u[:size]), len(dictionary))
-                               for u in uniques], np.int32)
-            codes[:, j] = lookup[inverse]
-    words = pa.array([w.decode("utf-8", "replace") for w in dictionary], pa.string())
-    return pa.DictionaryArray.from_arrays(pa.array(codes.ravel()), words)
-
-
-def decode_skeletons(messages: list[bytes], ros1: bool) -> SkeletonColumns:
+def decode_skeletons(messages: Payloads | Sequence[bytes], ros1: bool) -> SkeletonColumns:
     """Decode serialised ``skeleton_tracker`` Skeleton (or skeleton_message) messages.
 
     Messages are grouped by length; within a group, those that share the first message's layout
-    (the same string lengths) are read field by field as columns of one (n, length) byte array.
-    The rest go through the per-message cursors of :func:`_decode_general`.
+    (the same string lengths) are read field by field as columns (:func:`decode_layout`). The
+    rest go through the per-message cursors of :func:`_decode_general`.
 
     Parameters
     ----------
-    messages : list of bytes
+    messages : Payloads or sequence of bytes, length n
         The serialised messages of one channel, in log order.
     ros1 : bool
         True for ROS 1 serialisation, False for ROS 2 CDR.
@@ -363,17 +209,16 @@ def decode_skeletons(messages: list[bytes], ros1: bool) -> SkeletonColumns:
         One row per joint of every message that decoded, in message order; ``failed`` lists
         the indices of the messages that did not.
     """
-    lengths = np.fromiter((len(m) for m in messages), np.int64, len(messages))
+    payloads = messages if isinstance(messages, Payloads) else Payloads.of_bytes(messages)
     parts: list[dict[str, object]] = []
     leftovers: list[np.ndarray] = []
-    for length in np.unique(lengths):
-        index = np.flatnonzero(lengths == length)
+    for index in _by_length(payloads.lengths):
         # Different string lengths can pad out to the same total: try a few layouts in turn.
         for _ in range(_LAYOUTS_PER_LENGTH):
-            layout = _layout_of(messages[index[0]], ros1)
+            layout = layout_of(payloads[int(index[0])], ros1)
             if layout is None:
                 break
-            columns, index = _decode_group(messages, index, layout)
+            columns, index = decode_layout(payloads, index, layout)
             parts.append(columns)
             if not len(index):
                 break
@@ -381,7 +226,7 @@ def decode_skeletons(messages: list[bytes], ros1: bool) -> SkeletonColumns:
     rest = np.sort(np.concatenate(leftovers)) if leftovers else np.zeros(0, np.int64)
     failed = np.zeros(0, np.int64)
     if len(rest):
-        general = _decode_general([messages[i] for i in rest], ros1)
+        general = _decode_general([payloads[int(i)] for i in rest], ros1)
         parts.append({
             "message_index": rest[general.message_index],
             "stamp_ns": general.stamp_ns, "frame_id": general.frame_id, "uuid": general.uuid,
@@ -392,13 +237,26 @@ def decode_skeletons(messages: list[bytes], ros1: bool) -> SkeletonColumns:
     return _assemble(parts, failed)
 
 
+def _by_length(lengths: np.ndarray) -> list[np.ndarray]:
+    """Indices (int64, ascending) of the messages of each length, shortest length first."""
+    if not len(lengths):
+        return []
+    if (lengths == lengths[0]).all():  # the usual case: one layout throughout
+        return [np.arange(len(lengths), dtype=np.int64)]
+    _, inverse, counts = np.unique(lengths, return_inverse=True, return_counts=True)
+    order = np.argsort(inverse, kind="stable").astype(np.int64)
+    return np.split(order, np.cumsum(counts)[:-1])
+
+
 def _assemble(parts: list[dict[str, object]], failed: np.ndarray) -> SkeletonColumns:
     if not parts:
         empty = pa.array([], pa.string())
         return SkeletonColumns(np.zeros(0, np.int64), np.zeros(0, np.int64), empty, empty,
                                np.zeros(0, np.int32), empty, np.zeros((0, 3)),
                                np.zeros(0, np.float32), failed)
-    message_index = np.concatenate([p["message_index"] for p in parts])
+    # One part (one layout throughout) is the usual case: its columns are taken as they are.
+    message_index = (parts[0]["message_index"] if len(parts) == 1 else
+                     np.concatenate([p["message_index"] for p in parts]))
     in_order = len(parts) == 1 or bool(np.all(np.diff(message_index) >= 0))
     order = None if in_order else np.argsort(message_index, kind="stable")
 
@@ -409,7 +267,7 @@ def _assemble(parts: list[dict[str, object]], failed: np.ndarray) -> SkeletonCol
         return joined if order is None else joined.take(pa.array(order))
 
     def numbers(name: str, dtype: type) -> np.ndarray:
-        joined = np.concatenate([p[name] for p in parts])
+        joined = parts[0][name] if len(parts) == 1 else np.concatenate([p[name] for p in parts])
         return (joined if order is None else joined[order]).astype(dtype, copy=False)
 
     return SkeletonColumns(

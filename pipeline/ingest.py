@@ -122,7 +122,8 @@ def failed_result(source: Source, sha256: str, options: IngestOptions,
 def _write_by_date(warehouse: Warehouse, table_name: str, file_id: str, table: pa.Table) -> int:
     days = table.column("date").combine_chunks().cast(pa.int32()).to_numpy()
     data = table.drop_columns(["date"])
-    unique_days = np.unique(days)
+    # One date (the usual case) needs no sort of every row's day.
+    unique_days = days[:1] if len(days) and days.min() == days.max() else np.unique(days)
     for day in unique_days:
         part = data if len(unique_days) == 1 else data.filter(pa.array(days == day))
         date = dt.date(1970, 1, 1) + dt.timedelta(days=int(day))

@@ -177,6 +177,32 @@ def write_mcap_ros2(path: Path, chunk_size: int = 4096) -> Path:
     return path
 
 
+def rewrite_mcap(source: Path, path: Path, **options) -> Path:
+    """``source``'s schemas, channels and messages written again with mcap's writer and
+    ``options`` (``use_chunking=False``, ``index_types=IndexType.NONE``, a compression...)."""
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    with open(source, "rb") as stream:
+        records = list(StreamReader(stream).records)
+    with open(path, "wb") as stream:
+        writer = McapWriter(stream, **options)
+        writer.start(profile="ros2", library="awh-tests")
+        schemas, channels = {}, {}
+        for record in records:
+            if isinstance(record, Schema) and record.id not in schemas:
+                schemas[record.id] = writer.register_schema(record.name, record.encoding,
+                                                            record.data)
+            elif isinstance(record, Channel) and record.id not in channels:
+                channels[record.id] = writer.register_channel(
+                    record.topic, record.message_encoding, schemas[record.schema_id])
+            elif isinstance(record, Message):
+                writer.add_message(channels[record.channel_id], log_time=record.log_time,
+                                   data=record.data, publish_time=record.publish_time)
+        writer.finish()
+    return path
+
+
 def _raw_mcap(path: Path, profile: str, encoding: str, schema_encoding: str, items) -> Path:
     with open(path, "wb") as stream:
         writer = McapWriter(stream, chunk_size=4096, compression=CompressionType.LZ4)

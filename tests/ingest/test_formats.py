@@ -8,6 +8,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
 import pytest
+from mcap.writer import CompressionType, IndexType
 
 from ingest.api import IngestOptions, read_source
 from ingest.msgs.definitions import JOINT_NAMES
@@ -21,6 +22,12 @@ WRITERS = {
     "rosbag1": lambda d: logs.write_rosbag1(d / "log.bag"),
     "rosbag2_sqlite3": lambda d: logs.write_rosbag2(d / "bag", "sqlite3"),
     "rosbag2_mcap": lambda d: logs.write_rosbag2(d / "bag", "mcap"),
+    # The MCAP reader's other paths: top-level messages, and chunks without message indexes.
+    "mcap_unchunked": lambda d: logs.rewrite_mcap(
+        logs.write_mcap_ros2(d.parent / f"{d.name}.mcap"), d / "log.mcap", use_chunking=False),
+    "mcap_no_index_lz4": lambda d: logs.rewrite_mcap(
+        logs.write_mcap_ros2(d.parent / f"{d.name}.mcap"), d / "log.mcap", chunk_size=3000,
+        compression=CompressionType.LZ4, index_types=IndexType.NONE),
 }
 _ID_COLUMNS = ("file_id", "cloud_id")
 
