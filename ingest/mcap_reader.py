@@ -17,8 +17,8 @@ record) ends the read with :class:`DamagedSourceError`.
 
 The mapping covers the file's size when the read starts: a file that grows meanwhile is read up
 to that size. A file truncated by another process while it is read faults the mapping (SIGBUS)
-and kills the worker, which fails the ingest run without a ``raw_files`` row, so the source is
-read again by the next run; upload into the inbox under a temporary name and rename when done.
+and kills the process reading it, which ends the ingest run without a ``raw_files`` row for the
+source, so the next run reads it again; upload into the inbox under a temporary name, then rename.
 """
 
 from __future__ import annotations
