@@ -8,7 +8,7 @@ stage from the run ledger, and the ratios, also as medians of the first and last
 (single nights are noisy on a shared machine); asserts nothing. The inbox keeps every earlier
 day's file, as an inbox nobody empties would.
 
-    python -m benchmarks.nightly [--days 30]
+    python -m benchmarks.nightly [--days 30] [--keep DIR]
 """
 
 from __future__ import annotations
@@ -41,9 +41,12 @@ sys.exit(status)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--days", type=int, default=30)
+    parser.add_argument("--keep", type=Path, metavar="DIR",
+                        help="work in DIR (new or empty) and keep the logs and the warehouse")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        root = Path(tmp)
+        root = args.keep or Path(tmp)
+        root.mkdir(parents=True, exist_ok=True)
         logs, inbox, warehouse = root / "logs", root / "inbox", root / "wh"
         start = time.perf_counter()
         simulate(SimulationParams(out=logs, days=args.days, start_date=START, sweeps=False))
