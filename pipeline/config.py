@@ -169,6 +169,7 @@ class VBSection:
     topics_added_per_night: int = _param(1, "topics added each night")
     prune_threshold: float = _param(0.01, "a topic whose share of use falls under this is pruned")
     device: str = _param("auto", "torch device: auto (CUDA when present), cpu or cuda")
+    threads: int = _param(1, "CPU threads of the VB update; 1 is fastest on small mini-batches")
 
 
 @dataclass(frozen=True)
@@ -318,6 +319,7 @@ def validate(config: Config, source: str = "configuration") -> None:
     _require(v.batch_size >= 1, source, f"vb.batch_size = {v.batch_size} must be >= 1")
     _require(0 <= v.prune_threshold < 1, source, "vb.prune_threshold must be in [0, 1)")
     _require(v.device in DEVICES, source, f"vb.device = {v.device!r}; use auto, cpu or cuda")
+    _require(v.threads >= 1, source, f"vb.threads = {v.threads} must be >= 1")
     _require(0 < m.classification_threshold < 1, source,
              "models.classification_threshold must be in (0, 1)")
     _require(config.ingest.workers >= 0, source, "ingest.workers must be >= 0")

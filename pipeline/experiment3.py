@@ -36,7 +36,7 @@ from pipeline.experiments import (
     load_documents,
     stored_corpus,
 )
-from pipeline.model import night_seed, vb_params
+from pipeline.model import night_seed, torch_threads, vb_params
 from pipeline.objects import key_objects_for
 from pipeline.workspace import StageRun
 
@@ -57,6 +57,11 @@ class Exp3Result:
 
 def run_exp3(run: StageRun, config: Config) -> Exp3Result:
     """Run Experiment 3 on every clip document of the warehouse."""
+    with torch_threads(config.vb.threads):
+        return _run_exp3(run, config)
+
+
+def _run_exp3(run: StageRun, config: Config) -> Exp3Result:
     warehouse = run.warehouse
     documents = load_documents(warehouse, "clip")
     corpus = stored_corpus(warehouse, documents)

@@ -14,12 +14,15 @@ from __future__ import annotations
 import datetime as dt
 import json
 import logging
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
+import torch
 
 from models.corpus import build_corpus
 from models.gibbs import GibbsLDA
@@ -95,6 +98,24 @@ def vb_params(config: Config, date: dt.date, n_topics: int) -> VBParams:
                     prune_threshold=v.prune_threshold,
                     topics_added_per_night=v.topics_added_per_night, n_topics=n_topics,
                     seed=night_seed(config.warehouse.seed, date), device=v.device)
+
+
+@contextmanager
+def torch_threads(n: int) -> Iterator[None]:
+    """Run the block with ``n`` torch CPU threads, then restore the count.
+
+    The nightly mini-batches (5 documents against K x V topics) are too small to share across
+    threads: measured on a 30-day warehouse, the model stage took 3.6 to 5.5 s with 2 threads
+    and 0.5 to 0.9 s with 1, and threads that wait for a busy core made single nights spike
+    to 8 s. A fixed count also keeps the arithmetic, and so the snapshots' bytes, the same on
+    machines with other numbers of cores.
+    """
+    before = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def _whole_corpus(warehouse: Warehouse, date: dt.date):
@@ -214,6 +235,11 @@ def run_activities(run: StageRun, config: Config, date: dt.date) -> int:
 
 def run_model(run: StageRun, config: Config, date: dt.date) -> ModelSummary:
     """Update the online model with night ``date`` and write its gold partitions."""
+    with torch_threads(config.vb.threads):
+        return _run_model(run, config, date)
+
+
+def _run_model(run: StageRun, config: Config, date: dt.date) -> ModelSummary:
     warehouse = run.warehouse
     corpus = _whole_corpus(warehouse, date)
     model = _load(warehouse, config, date)
