@@ -31,12 +31,13 @@ One update on a mini-batch of S documents (t counts updates from 1, as scikit-le
 Numerics: everything is float64 on one torch device (CPU by default, CUDA when asked for or, with
 ``device='auto'``, when present). exp(E[log β]) of a fresh column is about e^-100 (ψ(0.01) ≈ -100)
 and exp(E[log θ]) about e^-200 for α = 0.005: both underflow float32, and scikit-learn's
-``+ 1e-16`` guard erases them. Here both factors are shifted by their maximum over topics before
-exponentiating (per codeword for β, per document for θ); the shifts cancel exactly in φ's
-normalisation, so the update is unchanged and nothing underflows. The E-step is vectorised over
-documents: each document is a padded row of its distinct codewords, documents of similar length
-are grouped into blocks (sized to stay in cache on CPU), and a block iterates as two batched
-matrix-vector products per step; D x K x V is never formed.
+``+ 1e-16`` guard erases them. Here both factors are shifted before exponentiating: β per
+codeword by its maximum over topics, θ per document by ψ of its mean γ (`models.vb_estep`); the
+shifts cancel exactly in φ's normalisation, so the update is unchanged and nothing underflows. The
+E-step is vectorised over documents: each document is a padded row of its distinct codewords, and
+a working set of documents sized to stay in the CPU's cache iterates as two batched
+matrix-vector products per step, documents leaving as they converge and queued ones taking their
+rows (`models.vb_layout`); D x K x V is never formed.
 
 A nightly run (DESIGN §11) is `OnlineLDA.nightly_update`: add topics, learn the night's documents
 in mini-batches, prune. The state is a plain dict (`OnlineLDA.state_dict`) saved as one ``.npz``
@@ -65,31 +66,28 @@ import scipy.sparse as sp
 import torch
 
 from models.errors import BadCorpusError, ModelError, NotFittedError
+from models.vb_estep import e_step, fit_gamma, perplexity_of
+from models.vb_layout import TokenBlock, token_blocks
 from models.vb_math import (
     DEVICES,
     DTYPE,
-    TokenBlock,
     _coo_tensors,
     check_corpus,
     dirichlet_expectation,
     document_bound,
-    e_step,
-    fit_gamma,
     learning_rate,
-    perplexity_of,
     resolve_device,
     shifted_exp,
-    sufficient_statistics,
-    token_blocks,
 )
 from models.vb_state import STATE_FORMAT, BadStateError, read_state, write_state
 
 __all__ = [
     "NightSummary", "OnlineLDA", "TokenBlock", "VBParams", "VBParamsError",
     "dirichlet_expectation", "document_bound", "e_step", "fit_gamma", "learning_rate",
-    "perplexity_of", "shifted_exp", "sufficient_statistics", "token_blocks",
+    "perplexity_of", "shifted_exp", "token_blocks",
 ]  # fmt: skip
-"""The estimator and, re-exported from `models.vb_math`, the functions it is built of."""
+"""The estimator and, re-exported from `models.vb_math`, `models.vb_estep` and `models.vb_layout`,
+the functions it is built of."""
 
 logger = logging.getLogger(__name__)
 
@@ -361,7 +359,7 @@ class OnlineLDA:
         """One online VB update on one mini-batch."""
         lam = self._check_fitted()
         p = self.params
-        active = np.unique(X.indices)
+        active = np.flatnonzero(np.bincount(X.indices, minlength=X.shape[1]))  # sorted, unique
         columns = self._lookup(vocabulary[active])
         unseen = columns < 0
         if unseen.any():
@@ -386,8 +384,8 @@ class OnlineLDA:
         self.n_docs_seen_ += X.shape[0]
         rho = learning_rate(self.n_updates_, p.tau0, p.kappa)
         corpus_size = p.total_docs if p.total_docs is not None else self.n_docs_seen_
-        lam = lam * (1.0 - rho) + rho * p.eta
-        lam[:, columns_t] += (rho * corpus_size / max(X.shape[0], 1)) * sstats
+        lam = lam.mul_(1.0 - rho).add_(rho * p.eta)  # λ is ours alone: update it in place
+        lam.index_add_(1, columns_t, sstats, alpha=rho * corpus_size / max(X.shape[0], 1))
         self._lambda = lam
         self._usage = self._usage + sstats.sum(1)
 

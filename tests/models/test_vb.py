@@ -14,7 +14,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.special import psi
 from sklearn.decomposition import LatentDirichletAllocation
 
-from models import vb, vb_math
+from models import vb, vb_layout
 from models.errors import BadCorpusError, ModelError, NotFittedError
 from models.vb import OnlineLDA, VBParams, VBParamsError, perplexity_of
 from models.vb_state import STATE_FORMAT, BadStateError
@@ -149,7 +149,7 @@ def test_blocking_of_documents_does_not_change_the_result(
     model = OnlineLDA(cpu_params(alpha=0.3, n_topics=K, batch_size=100, seed=0))
     model.partial_fit(train[:200], VOCAB)
     blocked = model.transform(test[:60], VOCAB)
-    monkeypatch.setitem(vb_math.BLOCK_ELEMENTS, "cpu", 1)  # one document per block
+    monkeypatch.setitem(vb_layout.BLOCK_ELEMENTS, "cpu", 1)  # one document per block
     assert len(vb.token_blocks(test[:60], K, torch.device("cpu"))) == 60
     np.testing.assert_allclose(model.transform(test[:60], VOCAB), blocked, rtol=1e-12)
 

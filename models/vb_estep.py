@@ -1,0 +1,208 @@
+"""The E-step of online VB LDA (Hoffman, Blei & Bach 2010, Algorithm 2): γ and φ of documents.
+
+`models.vb.OnlineLDA` calls `fit_gamma`, and `perplexity_of` scores any λ with it; notation and
+numerics are explained in `models.vb`, the layout of documents in `models.vb_layout`.
+
+Per document d and iteration, with θ_d = exp(E[log θ_d]) and β_w = exp(E[log β_w]) (K-vectors):
+
+    normaliser_dw = θ_d · β_w                          at each of the document's codewords w
+    γ_d = α + θ_d ⊙ Σ_w (n_dw / normaliser_dw) β_w
+
+The two sums are batched products over the documents of a working set; φ_dwk = θ_dk β_kw /
+normaliser_dw is never formed. Each document stops on its own, when the mean absolute change of
+its γ falls under the tolerance or after the iteration cap, exactly as in scikit-learn's
+per-document loop; the sufficient statistics Σ_d n_dw φ_dwk use the φ of its final γ.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+import torch
+
+from models.vb_layout import (
+    WORKING_ELEMENTS,
+    TokenBlock,
+    WorkingSet,
+    token_blocks,
+)
+from models.vb_math import DTYPE, _coo_tensors, dirichlet_expectation, document_bound, shifted_exp
+
+_TINY = torch.finfo(DTYPE).tiny
+
+# torch warns once per process that CSR tensors are in beta; the statistics use only their
+# stable part (construction and a CSR x dense product). Take the warning here, where it says
+# nothing.
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    torch.sparse_csr_tensor(torch.zeros(2, dtype=torch.int32), torch.zeros(0, dtype=torch.int32),
+                            torch.zeros(0, dtype=DTYPE), size=(1, 1), check_invariants=False)
+
+
+def e_step(block: TokenBlock, word_topic: torch.Tensor, alpha: float, gamma: torch.Tensor,
+           tolerance: float, max_iterations: int, *, with_statistics: bool = False
+           ) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Fit γ for every document of a block, each until its own mean change is under `tolerance`.
+
+    Iterates γ_d = α + exp(E[log θ_d]) ⊙ Σ_w n_dw exp(E[log β_w]) / Σ_k (...) (Hoffman et al.,
+    Algorithm 2). A document whose mean_k |Δγ_dk| falls under `tolerance` keeps that γ and
+    stops; one that has not stopped after `max_iterations` iterations keeps its last γ. The
+    result does not depend on how the documents are grouped into working sets.
+
+    Parameters
+    ----------
+    block : TokenBlock
+        The documents' codewords and counts.
+    word_topic : tensor of shape (n_topics, n_words), float64
+        exp(E[log β]) of the batch's codewords, shifted per codeword (`shifted_exp`).
+    alpha : float
+        α.
+    gamma : tensor of shape (n_docs, n_topics), float64
+        The starting γ of the block's documents (not modified).
+    tolerance : float
+        Stop a document when mean_k |γ_dk - γ'_dk| < tolerance.
+    max_iterations : int
+        The most iterations per document.
+    with_statistics : bool
+        Also return the sufficient statistics Σ_d n_dw φ_dwk, with φ from the fitted γ.
+
+    Returns
+    -------
+    gamma : tensor of shape (n_docs, n_topics), float64
+    statistics : tensor of shape (n_topics, n_words), float64, or None
+        Sums to the block's token count.
+    """
+    n_topics = word_topic.shape[0]
+    n_docs = block.cols.shape[0]
+    device = word_topic.device
+    table = torch.cat([word_topic.T, word_topic.new_ones(1, n_topics)])  # (n_words + 1, K)
+    # exp(E log θ_dk) = exp(ψ(γ_dk) - ψ(Σ_k γ_dk)) up to a per-document factor, which cancels
+    # in φ. After one update Σ_k γ_dk = Kα + N_d for good (each token's φ sums to 1), so the
+    # factor is fixed in advance at exp(-ψ(α + N_d / K)): the largest γ_dk is at least that
+    # mean, so the largest exp(...) is >= 1, and it is at most exp(ψ(Kα + N_d) - ψ(α + N_d / K)):
+    # far from under- and overflow. The random start gets its own shift.
+    shift = torch.digamma(block.counts.sum(1, keepdim=True) / n_topics + alpha).unsqueeze(1)
+    typical = max(int(np.ceil(block.lengths.mean())), 1)
+    capacity = WORKING_ELEMENTS.get(device.type, WORKING_ELEMENTS["cuda"])
+    capacity = min(n_docs, max(1, capacity // (n_topics * typical)))
+    rows = WorkingSet(block, table, shift, gamma, capacity, max_iterations)
+    fitted = torch.empty_like(gamma)
+    ratios = torch.zeros_like(block.counts) if with_statistics else None
+    alpha_t = torch.tensor(alpha, dtype=DTYPE, device=device)
+    # The floor of every normaliser, added to it: a normaliser that underflowed stays finite.
+    tiny = torch.full((1, 1, 1), _TINY, dtype=DTYPE, device=device)
+    limit = tolerance * n_topics  # mean_k |Δγ_dk| < tolerance, as a sum
+    ratio = None
+    while True:
+        rows.rebuild(ratio, fitted, ratios)
+        if not rows.n:
+            break
+        # Locals until the next rebuild: each attribute lookup costs as much as a small
+        # tensor operation.
+        slot_topic, topic_slot, counts, row_shift = (rows.slot_topic, rows.topic_slot,
+                                                     rows.counts, rows.shift)
+        buffer, gamma, theta = rows.buffer, rows.gamma, rows.theta
+        while True:
+            # n_dw / normaliser at every slot (with the frozen rows' final θ, which `rebuild`
+            # records for the statistics), then the update.
+            norm = torch.baddbmm(tiny, theta, topic_slot, out=buffer)
+            ratio = torch.div(counts, norm, out=norm)
+            if rows.due:
+                break
+            updated = torch.addcmul(alpha_t, torch.bmm(ratio, slot_topic), theta)
+            if rows.n_stopped:  # frozen rows keep their γ
+                updated = torch.where(rows.running_t, updated, gamma)
+            change = (updated - gamma).abs_().sum(2)
+            gamma, theta = updated, torch.digamma(updated).sub_(row_shift).exp_()
+            rows.t += 1
+            stopped = change.cpu().numpy().ravel() < limit
+            if rows.t >= rows.next_cap:  # a document may have reached max_iterations
+                stopped |= rows.t - rows.start >= max_iterations
+            if rows.n_stopped:
+                stopped &= rows.running
+            if stopped.any():
+                rows.stop(np.flatnonzero(stopped))
+        rows.gamma, rows.theta = gamma, theta
+    if ratios is None:
+        return fitted, None
+    theta = torch.digamma(fitted).sub_(shift.squeeze(1)).exp_()  # as the frozen rows had it
+    return fitted, _statistics(block, word_topic, theta, ratios)
+
+
+def _statistics(block: TokenBlock, word_topic: torch.Tensor, theta: torch.Tensor,
+                ratios: torch.Tensor) -> torch.Tensor:
+    """Σ_d n_dw φ_dwk = β_kw Σ_d θ_dk n_dw / normaliser_dw: shape (n_topics, n_words).
+
+    `theta` (n_docs, n_topics) comes from the fitted γ, and `ratios` (n_docs, n_slots) holds
+    n_dw / normaliser_dw with that θ at every slot. The sum over documents is the transposed
+    sparse (codewords x documents) product with θ.
+    """
+    by_word = torch.sparse_csr_tensor(block.word_ptr, block.word_docs,
+                                      ratios.view(-1)[block.word_slots],
+                                      size=(word_topic.shape[1], theta.shape[0]),
+                                      check_invariants=False)
+    return (by_word @ theta).T.mul_(word_topic)
+
+
+def fit_gamma(X: sp.csr_matrix, word_topic: torch.Tensor, alpha: float, gamma: torch.Tensor,
+              tolerance: float, max_iterations: int, *,
+              statistics: torch.Tensor | None = None) -> torch.Tensor:
+    """The E-step over a whole batch, block by block (`token_blocks`).
+
+    Parameters
+    ----------
+    X : sparse matrix of shape (n_docs, n_words)
+        Counts over the batch's active codewords.
+    word_topic : tensor of shape (n_topics, n_words), float64
+        Shifted exp(E[log β]) of those codewords.
+    alpha, tolerance, max_iterations
+        As in `e_step`.
+    gamma : tensor of shape (n_docs, n_topics), float64
+        The starting γ.
+    statistics : tensor of shape (n_topics, n_words), float64, optional
+        When given (for an update), the sufficient statistics Σ_d n_dw φ_dwk are added to it.
+
+    Returns
+    -------
+    gamma : tensor of shape (n_docs, n_topics), float64
+    """
+    fitted = torch.empty_like(gamma)
+    for block in token_blocks(X, word_topic.shape[0], word_topic.device):
+        block_gamma, block_statistics = e_step(
+            block, word_topic, alpha, gamma[block.docs], tolerance, max_iterations,
+            with_statistics=statistics is not None)
+        fitted[block.docs] = block_gamma
+        if statistics is not None and block_statistics is not None:
+            statistics += block_statistics
+    return fitted
+
+
+def perplexity_of(lam: np.ndarray, X: sp.csr_matrix, alpha: float, *,
+                  tolerance: float = 1e-3, max_iterations: int = 100) -> float:
+    """Held-out perplexity of any λ (ours or scikit-learn's ``components_``) on documents X.
+
+    exp(-Σ_d bound_d / Σ_d n_d), with γ fitted from ones (no random start) and the
+    `document_bound` per document; the columns of X are λ's columns. The same estimator for every
+    model makes comparisons fair.
+
+    Parameters
+    ----------
+    lam : ndarray of shape (n_topics, n_codewords), float64
+    X : sparse matrix of shape (n_docs, n_codewords)
+    alpha : float
+
+    Returns
+    -------
+    float
+    """
+    lam_t = torch.as_tensor(np.asarray(lam, dtype=np.float64))
+    X = sp.csr_matrix(X, dtype=np.float64)
+    elog_beta = dirichlet_expectation(lam_t)
+    gamma0 = torch.ones(X.shape[0], lam_t.shape[0], dtype=DTYPE)
+    gamma = fit_gamma(X, shifted_exp(elog_beta, dim=0), alpha, gamma0, tolerance,
+                      max_iterations)
+    rows, cols, counts = _coo_tensors(X, torch.device("cpu"))
+    bound = document_bound(rows, cols, counts, elog_beta, gamma, alpha)
+    return float(torch.exp(-bound.sum() / counts.sum()))

@@ -1,0 +1,246 @@
+"""How the E-step of online VB LDA lays out documents: token blocks and the working set.
+
+`models.vb_estep` iterates the documents of a `TokenBlock` a `WorkingSet` at a time. Why this
+layout (times from a 2-core x86 CPU, one thread, K = 20 topics, ~110 codewords per document):
+
+- A document is a padded row of its distinct codewords (its slots). Its E-step needs
+  exp(E log β) at every slot; gathered into a (slots x topics) matrix, both products of an
+  iteration are then one batched row-vector x matrix product each (``torch.bmm``).
+- Every tensor operation costs a few microseconds whatever its size, and an iteration is ~14 of
+  them, so an iteration should cover many documents. But the gathered matrices of a whole
+  mini-batch (256 documents: 5 MB) do not stay in the core's cache between iterations, and
+  streamed from memory the products run ~3x slower. The working set balances the two: ~60
+  documents (1 MB) iterate together, and as they stop, queued documents take their rows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import torch
+
+from models.vb_math import shifted_exp
+
+# Padded (docs x slots x topics) elements per block. A block's layout holds docs x slots codeword
+# indices and counts (exp(E log β) is gathered for a working set at a time); on CPU a
+# mini-batch of 1024 documents of ~150 codewords is one block (3e6 elements), and the cap only
+# bounds the memory of `transform` on a large corpus.
+BLOCK_ELEMENTS = {"cpu": 1 << 23, "cuda": 1 << 25}
+# Padded elements of a working set: 1 MB on CPU (see the module docstring); on CUDA, enough to
+# fill the device.
+WORKING_ELEMENTS = {"cpu": 1 << 17, "cuda": 1 << 25}
+# A working set is rebuilt when 1/_REBUILD_EVERY of its documents have stopped: a rebuild costs
+# ~30 tensor operations, and carrying a stopped document one more iteration ~1/100 of that; the
+# sum of the two is least near 3 on CPU.
+_REBUILD_EVERY = 3
+
+
+@dataclass(frozen=True)
+class TokenBlock:
+    """Documents of a batch, each as a padded row of its distinct codewords and their counts.
+
+    Attributes
+    ----------
+    docs : tensor of shape (n_docs,), int64
+        The documents' rows in the batch, shortest document first.
+    cols : tensor of shape (n_docs, n_slots), int64
+        Batch-codeword index of each (document, slot); padding slots hold ``n_words`` (one past
+        the last codeword).
+    counts : tensor of shape (n_docs, n_slots), float64
+        n_dw of each slot; padding slots hold 0.
+    lengths : ndarray of shape (n_docs,), int64
+        Each document's number of distinct codewords (slots before the padding), on the host.
+    word_ptr, word_docs : tensors of shape (n_words + 1,) and (nnz,), int32
+        The counts by codeword (CSR of the transpose): codeword w has its tokens in the
+        documents ``word_docs[word_ptr[w]:word_ptr[w + 1]]`` (indices into `docs`) ...
+    word_slots : tensor of shape (nnz,), int64
+        ... at the flat (document x n_slots + slot) positions ``word_slots[...]``.
+    """
+
+    docs: torch.Tensor
+    cols: torch.Tensor
+    counts: torch.Tensor
+    lengths: np.ndarray
+    word_ptr: torch.Tensor
+    word_docs: torch.Tensor
+    word_slots: torch.Tensor
+
+
+def token_blocks(X: sp.csr_matrix, n_topics: int, device: torch.device,
+                 max_elements: int | None = None) -> list[TokenBlock]:
+    """Split a batch into blocks of documents of similar length (padding stays small).
+
+    Documents are sorted by their number of distinct codewords and cut into blocks whose padded
+    tensor (n_docs x n_slots x n_topics) holds at most `max_elements` (default
+    ``BLOCK_ELEMENTS[device.type]``); a longer document gets a block of its own. Stored zeros
+    are dropped.
+
+    Parameters
+    ----------
+    X : sparse matrix of shape (n_docs, n_words)
+        Counts over the batch's active codewords (CSR).
+    n_topics : int
+    device : torch.device
+    max_elements : int, optional
+
+    Returns
+    -------
+    list of TokenBlock
+        Covering every document once (empty documents included).
+    """
+    budget = max_elements or BLOCK_ELEMENTS.get(device.type, BLOCK_ELEMENTS["cuda"])
+    X = sp.csr_matrix(X)
+    if not X.has_canonical_format or not np.all(X.data):
+        X = X.copy()  # the caller's matrix stays as it is
+        X.sum_duplicates()
+        X.eliminate_zeros()
+    lengths = np.diff(X.indptr)
+    order = np.argsort(lengths, kind="stable")
+    blocks: list[TokenBlock] = []
+    start = 0
+    while start < order.shape[0]:
+        stop = start + 1
+        while (stop < order.shape[0]
+               and (stop + 1 - start) * max(int(lengths[order[stop]]), 1) * n_topics <= budget):
+            stop += 1
+        blocks.append(_block(X, order[start:stop], device))
+        start = stop
+    return blocks
+
+
+def _block(X: sp.csr_matrix, docs: np.ndarray, device: torch.device) -> TokenBlock:
+    """The `TokenBlock` of rows `docs` of X."""
+    rows = X[docs]
+    lengths = np.diff(rows.indptr).astype(np.int64)
+    n_slots = max(int(lengths.max()), 1)
+    position = np.arange(rows.nnz) + np.repeat(np.arange(docs.shape[0]) * n_slots
+                                               - rows.indptr[:-1], lengths)
+    cols = np.full(docs.shape[0] * n_slots, X.shape[1], dtype=np.int64)
+    counts = np.zeros(docs.shape[0] * n_slots, dtype=np.float64)
+    cols[position] = rows.indices
+    counts[position] = rows.data
+    # The transpose as CSR, carrying each token's flat position (scipy's O(nnz) conversion).
+    by_word = sp.csr_matrix((position, rows.indices, rows.indptr), shape=rows.shape).T.tocsr()
+    return TokenBlock(
+        docs=torch.as_tensor(docs, dtype=torch.int64, device=device),
+        cols=torch.as_tensor(cols.reshape(-1, n_slots), device=device),
+        counts=torch.as_tensor(counts.reshape(-1, n_slots), device=device),
+        lengths=lengths,
+        word_ptr=torch.as_tensor(by_word.indptr, dtype=torch.int32, device=device),
+        word_docs=torch.as_tensor(by_word.indices, dtype=torch.int32, device=device),
+        word_slots=torch.as_tensor(by_word.data, dtype=torch.int64, device=device))
+
+
+def gather_slots(table: torch.Tensor, cols: torch.Tensor, width: int, *,
+                 out: torch.Tensor | None = None) -> torch.Tensor:
+    """exp(E log β) at the first `width` slots of some documents: (n_docs, width, n_topics).
+
+    Parameters
+    ----------
+    table : tensor of shape (n_words + 1, n_topics), float64
+        exp(E log β) of the batch's codewords and, last, a row of ones for padding slots
+        (their normaliser stays positive; their count is 0).
+    cols : tensor of shape (n_docs, n_slots), int64
+        `TokenBlock.cols` of the documents (n_slots >= width).
+    out : tensor of n_docs x width x n_topics elements, optional
+        Where to write (contiguous).
+    """
+    index = cols[:, :width].reshape(-1)
+    if out is None:
+        return table.index_select(0, index).view(cols.shape[0], width, table.shape[1])
+    torch.index_select(table, 0, index, out=out.view(-1, table.shape[1]))
+    return out.view(cols.shape[0], width, table.shape[1])
+
+
+def _index(positions: np.ndarray, device: torch.device) -> torch.Tensor:
+    """Host positions (int64) as an index tensor on `device`."""
+    return torch.from_numpy(positions).to(device)
+
+
+class WorkingSet:
+    """The documents of a block that iterate together, one per row, at most ``capacity``.
+
+    Documents enter in block order (shortest first). A document that stops keeps its row,
+    frozen: the E-step leaves its γ, hence its θ and its normalisers, as they were after its
+    last update. When 1/`_REBUILD_EVERY` of the rows are frozen, `rebuild` records them and
+    makes rows for the running documents and the next queued ones. A document in a row has
+    done ``t - start`` iterations. The rows hold the slots of the longest document in the
+    working set only, contiguously, so that the batched products need no copies; per-row
+    tensors keep a singleton middle dimension, the shape those products take and give.
+
+    Attributes the E-step reads: ``slot_topic`` (n, width, K) exp(E log β) per slot and its
+    transpose ``topic_slot``; ``counts`` (n, 1, width); ``buffer`` (n, 1, width) scratch;
+    ``gamma``, ``theta`` (n, 1, K) γ and exp(E log θ) (shifted by ``shift``, (n, 1, 1)).
+    """
+
+    def __init__(self, block: TokenBlock, table: torch.Tensor, shift: torch.Tensor,
+                 gamma: torch.Tensor, capacity: int, max_iterations: int) -> None:
+        self._block, self._table, self._capacity = block, table, capacity
+        self._max_iterations = max_iterations
+        # What a document brings into its row, shaped as the rows.
+        self._shift0, self._gamma0 = shift, gamma.unsqueeze(1)
+        self._theta0 = shifted_exp(torch.digamma(self._gamma0))
+        n_topics, n_slots = table.shape[1], block.cols.shape[1]
+        self._slots = table.new_empty(capacity * n_slots * n_topics)  # storage of slot_topic
+        self._flat = table.new_empty(capacity * n_slots)  # storage of buffer
+        self._queued = 0  # the next block document to enter
+        self.doc = np.zeros(0, dtype=np.int64)  # the block document in each row
+        self.start = np.zeros(0, dtype=np.int64)  # the iteration before its first
+        self.running = np.zeros(0, dtype=bool)
+        self.running_t = torch.zeros(0, 1, 1, dtype=torch.bool, device=table.device)
+        self.t = 0  # iterations done by the working set
+        self.next_cap = 0  # no document reaches max_iterations before this iteration
+        self.gamma = self.theta = gamma.new_empty(0, 1, n_topics)
+        self.shift = shift.new_empty(0, 1, 1)
+        self.n = self.n_stopped = self.width = 0  # rows, frozen ones, slots per row
+        self.due = False  # whether to rebuild before the next iteration
+
+    def stop(self, rows: np.ndarray) -> None:
+        """Freeze `rows` from the next iteration on."""
+        self.running[rows] = False
+        self.n_stopped += rows.shape[0]
+        self.running_t = torch.from_numpy(self.running).view(-1, 1, 1).to(self._table.device)
+        self.due = self.n_stopped == self.n or self.n_stopped * _REBUILD_EVERY >= self.n
+        if self.t >= self.next_cap and not self.due:
+            self.next_cap = int(self.start[self.running].min()) + self._max_iterations
+
+    def rebuild(self, ratio: torch.Tensor | None, fitted: torch.Tensor,
+                ratios: torch.Tensor | None) -> None:
+        """Record the frozen rows' γ into `fitted` and, when given, their n_dw / normaliser
+        (`ratio`, this iteration's, (n, 1, width)) into `ratios` (n_docs, n_slots); then make
+        rows for the running documents and for queued ones up to the capacity."""
+        device = self._table.device
+        frozen = np.flatnonzero(~self.running)
+        if frozen.shape[0]:
+            rows, docs = _index(frozen, device), _index(self.doc[frozen], device)
+            fitted.index_copy_(0, docs, self.gamma.index_select(0, rows).squeeze(1))
+            if ratios is not None and ratio is not None:
+                ratios[:, :self.width].index_copy_(0, docs,
+                                                   ratio.index_select(0, rows).squeeze(1))
+        n_docs = self._block.cols.shape[0]
+        kept = np.flatnonzero(self.running)
+        entering = np.arange(self._queued, min(n_docs, self._queued + self._capacity
+                                               - kept.shape[0]))
+        self._queued += entering.shape[0]
+        self.doc = np.concatenate([self.doc[kept], entering])
+        self.start = np.concatenate([self.start[kept], np.full_like(entering, self.t)])
+        self.n, self.n_stopped, self.due = self.doc.shape[0], 0, False
+        self.running = np.ones(self.n, dtype=bool)
+        kept_t, entering_t = _index(kept, device), _index(entering, device)
+        self.gamma, self.theta, self.shift = (
+            torch.cat([now.index_select(0, kept_t), start.index_select(0, entering_t)])
+            for now, start in ((self.gamma, self._gamma0), (self.theta, self._theta0),
+                               (self.shift, self._shift0)))
+        if not self.n:
+            return
+        self.next_cap = int(self.start.min()) + self._max_iterations
+        docs = _index(self.doc, device)
+        self.width = width = int(self._block.lengths[self.doc].max(initial=1))
+        n_topics = self._table.shape[1]
+        self.slot_topic = gather_slots(self._table, self._block.cols.index_select(0, docs),
+                                       width, out=self._slots[:self.n * width * n_topics])
+        self.topic_slot = self.slot_topic.transpose(1, 2)
+        self.counts = self._block.counts.index_select(0, docs)[:, :width].unsqueeze(1)
+        self.buffer = self._flat[:self.n * width].view(self.n, 1, width)

@@ -1,0 +1,121 @@
+"""Tests of the online VB E-step (`models.vb_estep`, `models.vb_layout`): per-document stopping
+as scikit-learn's loop, sufficient statistics against a dense reference, results independent of
+how documents are grouped into working sets, empty documents."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import torch
+from scipy.special import psi
+
+from models import vb_layout
+from models.vb import OnlineLDA, VBParams
+from models.vb_estep import fit_gamma
+from models.vb_math import shifted_exp
+
+K, V = 5, 60
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_torch_thread() -> Iterator[None]:
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def batch() -> tuple[sp.csr_matrix, np.ndarray, np.ndarray]:
+    """Counts (with an empty document), exp(E[log β]) shifted per codeword, and γ starts."""
+    rng = np.random.default_rng(7)
+    lam = rng.gamma(1.0, 20.0, (K, V)) + 0.01
+    elog_beta = psi(lam) - psi(lam.sum(1, keepdims=True))
+    word_topic = np.exp(elog_beta - elog_beta.max(0, keepdims=True))
+    counts = rng.poisson(rng.gamma(0.3, 1.0, (90, V)))
+    counts[17] = 0
+    gamma0 = rng.gamma(100.0, 0.01, (90, K))
+    return sp.csr_matrix(counts.astype(np.float64)), word_topic, gamma0
+
+
+def reference_gamma(X: sp.csr_matrix, word_topic: np.ndarray, alpha: float, gamma0: np.ndarray,
+                    tolerance: float, max_iterations: int) -> np.ndarray:
+    """scikit-learn's per-document loop (`_update_doc_distribution`), without its 1e-16 guard."""
+    fitted = gamma0.copy()
+    for d in range(X.shape[0]):
+        ids, cnts = X.indices[X.indptr[d]:X.indptr[d + 1]], X.data[X.indptr[d]:X.indptr[d + 1]]
+        beta_d = word_topic[:, ids]
+        gamma = gamma0[d].copy()
+        theta = np.exp(psi(gamma))
+        for _ in range(max_iterations):
+            last = gamma
+            gamma = alpha + theta * ((cnts / (theta @ beta_d)) @ beta_d.T)
+            theta = np.exp(psi(gamma))
+            if np.abs(gamma - last).mean() < tolerance:
+                break
+        fitted[d] = gamma
+    return fitted
+
+
+@pytest.mark.parametrize("max_iterations", [100, 4])
+def test_each_document_stops_as_in_sklearn_loop(
+        batch: tuple[sp.csr_matrix, np.ndarray, np.ndarray], max_iterations: int) -> None:
+    X, word_topic, gamma0 = batch
+    fitted = fit_gamma(X, torch.as_tensor(word_topic), 0.1, torch.as_tensor(gamma0), 1e-3,
+                       max_iterations)
+    expected = reference_gamma(X, word_topic, 0.1, gamma0, 1e-3, max_iterations)
+    np.testing.assert_allclose(fitted.numpy(), expected, rtol=1e-9)
+    np.testing.assert_allclose(fitted[17].numpy(), 0.1)  # no tokens: γ = α
+
+
+def test_statistics_match_a_dense_reference(
+        batch: tuple[sp.csr_matrix, np.ndarray, np.ndarray]) -> None:
+    X, word_topic, gamma0 = batch
+    statistics = torch.zeros(K, V, dtype=torch.float64)
+    fitted = fit_gamma(X, torch.as_tensor(word_topic), 0.1, torch.as_tensor(gamma0), 1e-3, 100,
+                       statistics=statistics).numpy()
+    theta = np.exp(psi(fitted))  # any per-document factor cancels
+    dense = X.toarray()
+    expected = word_topic * (theta.T @ (dense / (theta @ word_topic)))  # Σ_d n_dw φ_dwk
+    np.testing.assert_allclose(statistics.numpy(), expected, rtol=1e-10, atol=1e-12)
+    assert statistics.sum().item() == pytest.approx(dense.sum(), rel=1e-12)
+
+
+@pytest.mark.parametrize("elements", [1, 1 << 12, 1 << 40])
+def test_working_set_size_does_not_change_the_result(
+        monkeypatch: pytest.MonkeyPatch, elements: int,
+        batch: tuple[sp.csr_matrix, np.ndarray, np.ndarray]) -> None:
+    """One document at a time, a few, or all at once: the same γ and the same model."""
+    X, word_topic, gamma0 = batch
+    vocabulary = np.arange(V, dtype=np.int64)
+    params = VBParams(alpha=0.1, n_topics=K, batch_size=45, device="cpu", seed=5)
+    before = fit_gamma(X, shifted_exp(torch.as_tensor(np.log(word_topic)), dim=0), 0.1,
+                       torch.as_tensor(gamma0), 1e-3, 100)
+    model = OnlineLDA(params).partial_fit(X, vocabulary)
+    monkeypatch.setitem(vb_layout.WORKING_ELEMENTS, "cpu", elements)
+    after = fit_gamma(X, shifted_exp(torch.as_tensor(np.log(word_topic)), dim=0), 0.1,
+                      torch.as_tensor(gamma0), 1e-3, 100)
+    np.testing.assert_allclose(after.numpy(), before.numpy(), rtol=1e-12)
+    again = OnlineLDA(params).partial_fit(X, vocabulary)
+    np.testing.assert_allclose(again.lambda_, model.lambda_, rtol=1e-12)
+    np.testing.assert_allclose(again.transform(X, vocabulary), model.transform(X, vocabulary),
+                               rtol=1e-12)
+
+
+def test_token_blocks_cover_every_document_once(
+        monkeypatch: pytest.MonkeyPatch,
+        batch: tuple[sp.csr_matrix, np.ndarray, np.ndarray]) -> None:
+    X = batch[0]
+    monkeypatch.setitem(vb_layout.BLOCK_ELEMENTS, "cpu", 2000)
+    blocks = vb_layout.token_blocks(X, K, torch.device("cpu"))
+    assert len(blocks) > 1
+    docs = np.concatenate([block.docs.numpy() for block in blocks])
+    np.testing.assert_array_equal(np.sort(docs), np.arange(X.shape[0]))
+    for block in blocks:
+        rows = X[block.docs.numpy()]
+        assert block.counts.sum().item() == rows.sum()
+        np.testing.assert_array_equal(block.lengths, np.diff(rows.indptr))
+        assert np.all(np.diff(block.lengths) >= 0)  # shortest first
