@@ -4,7 +4,6 @@ growing codebook, topics added and pruned, exact save/load, parameter validation
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -18,6 +17,8 @@ from models import vb, vb_layout
 from models.errors import BadCorpusError, ModelError, NotFittedError
 from models.vb import OnlineLDA, VBParams, VBParamsError, perplexity_of
 from models.vb_state import STATE_FORMAT, BadStateError
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def matched_cosine(true: np.ndarray, estimated: np.ndarray) -> tuple[float, np.ndarray]:
@@ -60,15 +61,6 @@ def corpus() -> tuple[np.ndarray, sp.csr_matrix, sp.csr_matrix]:
     train, _ = sample_corpus(beta, 1200, 80, 0.3, rng)
     test, _ = sample_corpus(beta, 300, 80, 0.3, rng)
     return beta, train, test
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread() -> Iterator[None]:
-    """Small batches run fastest, and steadiest on a shared machine, on one thread."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
 
 
 def cpu_params(**changes: object) -> VBParams:

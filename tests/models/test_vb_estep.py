@@ -4,8 +4,6 @@ how documents are grouped into working sets, empty documents."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -17,15 +15,9 @@ from models.vb import OnlineLDA, VBParams
 from models.vb_estep import fit_gamma
 from models.vb_math import shifted_exp
 
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 K, V = 5, 60
-
-
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread() -> Iterator[None]:
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
 
 
 @pytest.fixture(scope="module")
