@@ -13,9 +13,13 @@ horizontal patch of at least ``support_min_area_m2``, any patch of at least
 be coplanar with others) are kept in the cloud and set aside from later plane searches. Areas
 are estimated from point counts on the voxel grid (``points * voxel_size**2``).
 
-Open3D does the point-cloud work. Its RANSAC is seeded (``open3d.utility.random.seed``) and runs
-on a fixed, strided subsample, so a given input gives the same planes; candidates are sorted by
-centroid, so their order does not depend on DBSCAN's label order.
+Open3D does the point-cloud work (voxel fusion, normals, DBSCAN) except the plane RANSAC: Open3D's
+``segment_plane`` spreads its iterations over threads and keeps whichever best model a thread
+reports first, so even seeded it can return another plane when the machine is busy (Open3D issue
+#7270; seen here as a test that compared two runs in one process). :func:`_ransac_plane` is the
+same algorithm in numpy, seeded and in a fixed order, on a fixed, strided subsample: a given
+input gives the same planes. Candidates are sorted by centroid, so their order does not depend
+on DBSCAN's label order.
 """
 
 from __future__ import annotations
@@ -240,16 +244,13 @@ def remove_planes(points: NDArray[np.float64], params: SegmentationParams
     models, removed = [], []
     smallest = min(p.plane_min_area_m2, p.support_min_area_m2) / cell
     normals = _normals(points, 3 * p.voxel_size_m)
-    o3d.utility.random.seed(p.seed)
+    rng = np.random.default_rng(p.seed)
     for _ in range(p.max_planes):
         pool = np.flatnonzero(searchable)
         if len(pool) < max(3, smallest):
             break
         sample = pool[:: max(1, len(pool) // p.plane_sample_points)]
-        model, _ = _cloud(points[sample]).segment_plane(p.plane_distance_m, 3,
-                                                        p.plane_iterations)
-        model = np.asarray(model, dtype=np.float64)
-        model = model / np.linalg.norm(model[:3])
+        model = _ransac_plane(points[sample], p.plane_distance_m, p.plane_iterations, rng)
         inliers = pool[np.abs(points[pool] @ model[:3] + model[3]) <= p.plane_distance_m]
         if len(inliers) < smallest:
             break
@@ -270,6 +271,47 @@ def remove_planes(points: NDArray[np.float64], params: SegmentationParams
         removed.append(len(gone))
     planes = Planes(np.array(models).reshape(-1, 4), np.array(removed, np.int64))
     return keep, planes
+
+
+def _ransac_plane(points: NDArray[np.float64], distance_m: float, iterations: int,
+                  rng: np.random.Generator) -> NDArray[np.float64]:
+    """The plane through most of ``points`` (RANSAC), refitted to its inliers.
+
+    Parameters
+    ----------
+    points : ndarray of shape (n, 3), metres
+    distance_m : float
+        A point within this distance of a plane is its inlier.
+    iterations : int
+        Planes through 3 random points tried; the first with the most inliers wins.
+    rng : numpy Generator
+
+    Returns
+    -------
+    ndarray of shape (4,), float64
+        (a, b, c, d) with a unit normal: a x + b y + c z + d = 0.
+    """
+    triples = points[rng.integers(0, len(points), size=(iterations, 3))]
+    normals = np.cross(triples[:, 1] - triples[:, 0], triples[:, 2] - triples[:, 0])
+    length = np.linalg.norm(normals, axis=1)
+    usable = length > 1e-12  # three collinear points span no plane
+    normals = normals[usable] / length[usable, None]
+    offsets = -np.einsum("ij,ij->i", normals, triples[usable, 0])
+    counts = np.zeros(len(normals), np.int64)
+    step = max(1, (1 << 22) // max(1, len(points)))  # distance blocks of about 32 MB
+    for start in range(0, len(normals), step):
+        block = slice(start, start + step)
+        distances = np.abs(points @ normals[block].T + offsets[block])
+        counts[block] = (distances <= distance_m).sum(axis=0)
+    if not len(counts):
+        return np.full(4, np.nan)  # no plane: nothing is its inlier
+    best = int(np.argmax(counts))
+    inliers = points[np.abs(points @ normals[best] + offsets[best]) <= distance_m]
+    # The least-squares plane of the inliers (as Open3D refits): through their centroid, normal
+    # along the direction of least spread.
+    centroid = inliers.mean(axis=0)
+    normal = np.linalg.svd(inliers - centroid, full_matrices=False)[2][-1]
+    return np.append(normal, -normal @ centroid)
 
 
 def cluster_candidates(points: NDArray[np.float64], params: SegmentationParams
