@@ -24,12 +24,12 @@ from pathlib import Path
 import numpy as np
 import pyarrow.compute as pc
 
+from benchmarks.warehouses import import_simulated_objects, ingested_warehouse
 from pipeline.config import Config, graph_path_params, qsr_params
 from pipeline.executor import ExecutorSpec
-from pipeline.ingest import run_ingest
-from pipeline.objects import import_manual_objects, key_objects_for
+from pipeline.objects import key_objects_for
 from pipeline.transform import run_transform
-from pipeline.workspace import init_warehouse, stage_run
+from pipeline.workspace import stage_run
 from simulate.api import SimulationParams, simulate
 from transforms.encoding import encode_document
 from warehouse.tables import JOINT_NAMES
@@ -67,12 +67,9 @@ def main() -> None:
             start = time.perf_counter()
             simulate(SimulationParams(out=logs))
             print(f"simulated the default week in {time.perf_counter() - start:.0f} s")
-        warehouse = init_warehouse(Path(tmp) / "wh", config).warehouse
-        with stage_run(warehouse, "ingest") as run:
-            run_ingest(run, config, [logs], executor=ExecutorSpec(workers=1))
-        with stage_run(warehouse, "objects_import") as run:
-            import_manual_objects(run, logs / "ground_truth" / "key_objects.yaml",
-                                  warehouse.partitions("skeleton_joints")[0])
+        warehouse, _, _ = ingested_warehouse(Path(tmp) / "wh", logs, config,
+                                             ExecutorSpec(workers=1))
+        import_simulated_objects(warehouse, logs)
         nights = []
         for date in warehouse.partitions("skeleton_joints"):
             with stage_run(warehouse, "transform", date) as run:

@@ -24,11 +24,10 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from mcap_ros2.decoder import DecoderFactory
 
+from benchmarks.warehouses import ingested_warehouse
 from ingest.msgs.definitions import JOINT_NAMES, ros2_schema_text, ros2_typestore
 from pipeline.config import Config
 from pipeline.executor import ExecutorSpec
-from pipeline.ingest import run_ingest
-from pipeline.workspace import init_warehouse, stage_run
 
 SKELETON = "skeleton_tracker/msg/Skeleton"
 TOPIC = "/skeleton_data/incremental"
@@ -91,11 +90,7 @@ def mcap_ros2_decoder(path: Path) -> int:
 def awh_ingest(path: Path, workdir: Path) -> tuple[float, int]:
     """Seconds of the ingest stage alone (the warehouse is created before the clock starts)."""
     root = Path(tempfile.mkdtemp(dir=workdir))
-    warehouse = init_warehouse(root / "wh", Config()).warehouse
-    with stage_run(warehouse, "ingest", refresh_catalog=False) as run:
-        start = time.perf_counter()
-        summary = run_ingest(run, Config(), [path], executor=ExecutorSpec(workers=1))
-        seconds = time.perf_counter() - start
+    _, summary, seconds = ingested_warehouse(root / "wh", path, Config(), ExecutorSpec(workers=1))
     return seconds, summary.outcomes[0].messages
 
 

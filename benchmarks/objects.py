@@ -21,10 +21,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks.warehouses import ingested_warehouse
 from pipeline.config import Config, segmentation_params
-from pipeline.ingest import run_ingest
 from pipeline.objects_learn import registered_clouds
-from pipeline.workspace import init_warehouse, stage_run
 from simulate.api import SimulationParams, simulate
 from transforms.objects import cluster_candidates, fuse_clouds, remove_planes
 
@@ -53,9 +52,7 @@ def main() -> None:
         if logs is None:
             logs = Path(tmp) / "logs"
             simulate(SimulationParams(out=logs, days=1, start_date=args.date, people_per_day=10))
-        warehouse = init_warehouse(Path(tmp) / "wh", config).warehouse
-        with stage_run(warehouse, "ingest", refresh_catalog=False) as run:
-            run_ingest(run, config, [logs])
+        warehouse, _, _ = ingested_warehouse(Path(tmp) / "wh", logs, config)
         clouds, _, skipped = registered_clouds(warehouse, args.date)
     if not clouds:
         raise SystemExit(f"no usable sweeps on {args.date} ({len(skipped)} skipped)")

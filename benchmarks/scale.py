@@ -16,12 +16,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchmarks.warehouses import import_simulated_objects, ingested_warehouse
 from pipeline.config import Config
 from pipeline.executor import ExecutorSpec
-from pipeline.ingest import run_ingest
-from pipeline.objects import import_manual_objects
 from pipeline.transform import run_transform
-from pipeline.workspace import init_warehouse, stage_run
+from pipeline.workspace import stage_run
 from simulate.api import SimulationParams, simulate
 
 SPECS = (("local", 1), ("local", 2), ("dask", 1), ("dask", 2))
@@ -30,15 +29,10 @@ SPECS = (("local", 1), ("local", 2), ("dask", 1), ("dask", 2))
 def run_week(logs: Path, root: Path, spec: ExecutorSpec) -> tuple[float, float, int, int]:
     """(ingest seconds, transform seconds, messages of every topic, frames) of the week."""
     config = Config()
-    warehouse = init_warehouse(root, config).warehouse
-    with stage_run(warehouse, "ingest", refresh_catalog=False) as run:
-        start = time.perf_counter()
-        summary = run_ingest(run, config, [logs], executor=spec)
-        ingest_s = time.perf_counter() - start
+    warehouse, summary, ingest_s = ingested_warehouse(root, logs, config, spec)
     messages = sum(o.messages for o in summary.outcomes)
     dates = warehouse.partitions("skeleton_joints")
-    with stage_run(warehouse, "objects_import", refresh_catalog=False) as run:
-        import_manual_objects(run, logs / "ground_truth" / "key_objects.yaml", dates[0])
+    import_simulated_objects(warehouse, logs)
     transform_s, frames = 0.0, 0
     for date in dates:
         with stage_run(warehouse, "transform", date, refresh_catalog=False) as run:
