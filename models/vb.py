@@ -31,13 +31,13 @@ One update on a mini-batch of S documents (t counts updates from 1, as scikit-le
 Numerics: everything is float64 on one torch device (CPU by default, CUDA when asked for or, with
 ``device='auto'``, when present). exp(E[log β]) of a fresh column is about e^-100 (ψ(0.01) ≈ -100)
 and exp(E[log θ]) about e^-200 for α = 0.005: both underflow float32, and scikit-learn's
-``+ 1e-16`` guard erases them. Here both factors are shifted before exponentiating: β per
-codeword by its maximum over topics, θ per document by ψ of its mean γ (`models.vb_estep`); the
-shifts cancel exactly in φ's normalisation, so the update is unchanged and nothing underflows. The
-E-step is vectorised over documents: each document is a padded row of its distinct codewords, and
-a working set of documents sized to stay in the CPU's cache iterates as two batched
-matrix-vector products per step, documents leaving as they converge and queued ones taking their
-rows (`models.vb_layout`); D x K x V is never formed.
+``+ 1e-16`` guard erases them. Here β is shifted per codeword by its maximum over topics before
+exponentiating, and, for α under ~0.0017 only, θ per document by ψ of its mean γ
+(`models.vb_estep`); the shifts cancel exactly in φ's normalisation, so the update is unchanged and
+nothing underflows. The E-step is vectorised over documents: each document is a padded row of its
+distinct codewords, and a working set of documents sized to stay in the CPU's cache iterates as
+two batched matrix-vector products per step, documents leaving as they converge and queued ones
+taking their rows (`models.vb_layout`); D x K x V is never formed.
 
 A nightly run (DESIGN §11) is `OnlineLDA.nightly_update`: add topics, learn the night's documents
 in mini-batches, prune. The state is a plain dict (`OnlineLDA.state_dict`) saved as one ``.npz``

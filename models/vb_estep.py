@@ -11,7 +11,8 @@ Per document d and iteration, with θ_d = exp(E[log θ_d]) and β_w = exp(E[log 
 The two sums are batched products over the documents of a working set; φ_dwk = θ_dk β_kw /
 normaliser_dw is never formed. Each document stops on its own, when the mean absolute change of
 its γ falls under the tolerance or after the iteration cap, exactly as in scikit-learn's
-per-document loop; the sufficient statistics Σ_d n_dw φ_dwk use the φ of its final γ.
+per-document loop; the sufficient statistics Σ_d n_dw φ_dwk use the φ of its final γ, in one pass
+over the block after the iterations.
 """
 
 from __future__ import annotations
@@ -30,7 +31,8 @@ from models.vb_layout import (
 )
 from models.vb_math import DTYPE, _coo_tensors, dirichlet_expectation, document_bound, shifted_exp
 
-_TINY = torch.finfo(DTYPE).tiny
+# The floor of log θ_dk (shifted as in `e_step`): e^-600 ≈ 3e-261.
+LOG_THETA_FLOOR = -600.0
 
 # torch warns once per process that CSR tensors are in beta; the statistics use only their
 # stable part (construction and a CSR x dense product). Take the warning here, where it says
@@ -39,6 +41,20 @@ with warnings.catch_warnings():
     warnings.simplefilter("ignore")
     torch.sparse_csr_tensor(torch.zeros(2, dtype=torch.int32), torch.zeros(0, dtype=torch.int32),
                             torch.zeros(0, dtype=DTYPE), size=(1, 1), check_invariants=False)
+
+
+def theta_of(gamma: torch.Tensor, shift: torch.Tensor | None, *,
+             out: torch.Tensor | None = None) -> torch.Tensor:
+    """exp(E[log θ]) up to a per-document factor, which cancels in φ.
+
+    exp(ψ(γ)) when `shift` is None, else exp(max(ψ(γ) - shift, LOG_THETA_FLOOR)) with `shift`
+    one value per document, broadcasting against `gamma` (see `e_step` for which and why).
+    `out` may be a tensor of `gamma`'s shape, and is returned.
+    """
+    log_theta = torch.digamma(gamma, out=out)
+    if shift is not None:
+        log_theta.sub_(shift).clamp_min_(LOG_THETA_FLOOR)
+    return log_theta.exp_()
 
 
 def e_step(block: TokenBlock, word_topic: torch.Tensor, alpha: float, gamma: torch.Tensor,
@@ -79,56 +95,46 @@ def e_step(block: TokenBlock, word_topic: torch.Tensor, alpha: float, gamma: tor
     device = word_topic.device
     table = torch.cat([word_topic.T, word_topic.new_ones(1, n_topics)])  # (n_words + 1, K)
     # exp(E log θ_dk) = exp(ψ(γ_dk) - ψ(Σ_k γ_dk)) up to a per-document factor, which cancels
-    # in φ. After one update Σ_k γ_dk = Kα + N_d for good (each token's φ sums to 1), so the
-    # factor is fixed in advance at exp(-ψ(α + N_d / K)): the largest γ_dk is at least that
-    # mean, so the largest exp(...) is >= 1, and it is at most exp(ψ(Kα + N_d) - ψ(α + N_d / K)):
-    # far from under- and overflow. The random start gets its own shift.
-    shift = torch.digamma(block.counts.sum(1, keepdim=True) / n_topics + alpha).unsqueeze(1)
+    # in φ, so θ is exp(ψ(γ_dk)). As γ_dk >= α, that is at least exp(ψ(α)); for α >= ~0.0017
+    # (ψ(α) >= LOG_THETA_FLOOR) every normaliser is then at least e^LOG_THETA_FLOOR (each
+    # codeword's largest exp(E log β) is 1), and n_dw / normaliser stays finite. A smaller α
+    # could underflow θ: then the factor is exp(-ψ(α + N_d / K)) (after one update
+    # Σ_k γ_dk = Kα + N_d, so the largest γ_dk is at least that mean and its θ at least 1), and
+    # log θ is floored at LOG_THETA_FLOOR. The random start gets its own shift.
+    shift = None
+    if float(torch.digamma(torch.tensor(alpha, dtype=DTYPE))) < LOG_THETA_FLOOR:
+        shift = torch.digamma(block.counts.sum(1, keepdim=True) / n_topics + alpha).unsqueeze(1)
     typical = max(int(np.ceil(block.lengths.mean())), 1)
     capacity = WORKING_ELEMENTS.get(device.type, WORKING_ELEMENTS["cuda"])
     capacity = min(n_docs, max(1, capacity // (n_topics * typical)))
     rows = WorkingSet(block, table, shift, gamma, capacity, max_iterations)
     fitted = torch.empty_like(gamma)
-    ratios = torch.zeros_like(block.counts) if with_statistics else None
     alpha_t = torch.tensor(alpha, dtype=DTYPE, device=device)
-    # The floor of every normaliser, added to it: a normaliser that underflowed stays finite.
-    tiny = torch.full((1, 1, 1), _TINY, dtype=DTYPE, device=device)
     limit = tolerance * n_topics  # mean_k |Δγ_dk| < tolerance, as a sum
-    ratio = None
     while True:
-        rows.rebuild(ratio, fitted, ratios)
+        rows.rebuild()
         if not rows.n:
             break
         # Locals until the next rebuild: each attribute lookup costs as much as a small
         # tensor operation.
         slot_topic, topic_slot, counts, row_shift = (rows.slot_topic, rows.topic_slot,
                                                      rows.counts, rows.shift)
-        buffer, gamma, theta = rows.buffer, rows.gamma, rows.theta
-        while True:
-            # n_dw / normaliser at every slot (with the frozen rows' final θ, which `rebuild`
-            # records for the statistics), then the update.
-            norm = torch.baddbmm(tiny, theta, topic_slot, out=buffer)
-            ratio = torch.div(counts, norm, out=norm)
-            if rows.due:
-                break
-            updated = torch.addcmul(alpha_t, torch.bmm(ratio, slot_topic), theta)
-            if rows.n_stopped:  # frozen rows keep their γ
-                updated = torch.where(rows.running_t, updated, gamma)
-            change = (updated - gamma).abs_().sum(2)
-            gamma, theta = updated, torch.digamma(updated).sub_(row_shift).exp_()
-            rows.t += 1
-            stopped = change.cpu().numpy().ravel() < limit
-            if rows.t >= rows.next_cap:  # a document may have reached max_iterations
-                stopped |= rows.t - rows.start >= max_iterations
-            if rows.n_stopped:
-                stopped &= rows.running
-            if stopped.any():
-                rows.stop(np.flatnonzero(stopped))
-        rows.gamma, rows.theta = gamma, theta
-    if ratios is None:
+        buffer, steps, theta = rows.buffer, rows.steps, rows.theta
+        sums = torch.empty_like(theta)
+        due = False
+        while not due:
+            for gamma in steps:
+                # n_dw / normaliser at every slot, then the update.
+                norm = torch.bmm(theta, topic_slot, out=buffer)
+                ratio = torch.div(counts, norm, out=norm)
+                torch.addcmul(alpha_t, torch.bmm(ratio, slot_topic, out=sums), theta, out=gamma)
+                theta_of(gamma, row_shift, out=theta)
+            rows.t += len(steps)
+            due = rows.check(limit, fitted)
+    if not with_statistics:
         return fitted, None
-    theta = torch.digamma(fitted).sub_(shift.squeeze(1)).exp_()  # as the frozen rows had it
-    return fitted, _statistics(block, word_topic, theta, ratios)
+    theta = theta_of(fitted, None if shift is None else shift.squeeze(1))  # as iterated
+    return fitted, _statistics(block, word_topic, theta, rows.slot_ratios(theta))
 
 
 def _statistics(block: TokenBlock, word_topic: torch.Tensor, theta: torch.Tensor,

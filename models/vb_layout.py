@@ -6,11 +6,16 @@ layout (times from a 2-core x86 CPU, one thread, K = 20 topics, ~110 codewords p
 - A document is a padded row of its distinct codewords (its slots). Its E-step needs
   exp(E log β) at every slot; gathered into a (slots x topics) matrix, both products of an
   iteration are then one batched row-vector x matrix product each (``torch.bmm``).
-- Every tensor operation costs a few microseconds whatever its size, and an iteration is ~14 of
+- Every tensor operation costs a few microseconds whatever its size (more right after the
+  products, which push the interpreter's own data out of the cache), and an iteration is six of
   them, so an iteration should cover many documents. But the gathered matrices of a whole
   mini-batch (256 documents: 5 MB) do not stay in the core's cache between iterations, and
   streamed from memory the products run ~3x slower. The working set balances the two: ~60
   documents (1 MB) iterate together, and as they stop, queued documents take their rows.
+- Which documents have stopped is read on the host, which costs a transfer (a sync on CUDA) and
+  ~15 small operations: it is done every `CHECK_EVERY` iterations, from the γ those iterations
+  left in the working set's history, so that each document still stops exactly where
+  scikit-learn's per-document loop would stop it.
 """
 
 from __future__ import annotations
@@ -31,6 +36,10 @@ BLOCK_ELEMENTS = {"cpu": 1 << 23, "cuda": 1 << 25}
 # Padded elements of a working set: 1 MB on CPU (see the module docstring); on CUDA, enough to
 # fill the device.
 WORKING_ELEMENTS = {"cpu": 1 << 17, "cuda": 1 << 25}
+# Iterations between looks at which documents have stopped: each look costs a host transfer and
+# ~10 small operations; a document found stopped up to CHECK_EVERY - 1 iterations late costs
+# nothing but its row's share of those iterations.
+CHECK_EVERY = 8
 # A working set is rebuilt when 1/_REBUILD_EVERY of its documents have stopped: a rebuild costs
 # ~30 tensor operations, and carrying a stopped document one more iteration ~1/100 of that; the
 # sum of the two is least near 3 on CPU.
@@ -162,20 +171,25 @@ def _index(positions: np.ndarray, device: torch.device) -> torch.Tensor:
 class WorkingSet:
     """The documents of a block that iterate together, one per row, at most ``capacity``.
 
-    Documents enter in block order (shortest first). A document that stops keeps its row,
-    frozen: the E-step leaves its γ, hence its θ and its normalisers, as they were after its
-    last update. When 1/`_REBUILD_EVERY` of the rows are frozen, `rebuild` records them and
-    makes rows for the running documents and the next queued ones. A document in a row has
-    done ``t - start`` iterations. The rows hold the slots of the longest document in the
-    working set only, contiguously, so that the batched products need no copies; per-row
-    tensors keep a singleton middle dimension, the shape those products take and give.
+    Documents enter in block order (shortest first). The E-step runs `CHECK_EVERY` iterations
+    between looks at the host: each iteration writes its γ into ``history`` and its
+    Σ_k |Δγ_dk| (n, 1, 1) into a list that `check` reads. `check` finds, per running row, the
+    first of those iterations after which the document stopped (change under the limit, or
+    ``max_iterations`` done), records that γ into the block's fitted γ and freezes the row. A
+    frozen row goes on iterating, unread, until the next `rebuild`: that costs less than keeping
+    its γ fixed each iteration. When 1/`_REBUILD_EVERY` of the rows are frozen, `rebuild` makes
+    rows for the running documents and the next queued ones. A document in a row has done
+    ``t - start`` iterations. The rows hold the slots of the longest document in the working
+    set only, contiguously, so that the batched products need no copies; per-row tensors keep
+    a singleton middle dimension, the shape those products take and give.
 
     Attributes the E-step reads: ``slot_topic`` (n, width, K) exp(E log β) per slot and its
     transpose ``topic_slot``; ``counts`` (n, 1, width); ``buffer`` (n, 1, width) scratch;
-    ``gamma``, ``theta`` (n, 1, K) γ and exp(E log θ) (shifted by ``shift``, (n, 1, 1)).
+    ``history`` (CHECK_EVERY, n, 1, K) the γ of the last iterations; ``gamma``, ``theta``
+    (n, 1, K) γ and exp(E log θ) (shifted by ``shift``, (n, 1, 1), or None: see `e_step`).
     """
 
-    def __init__(self, block: TokenBlock, table: torch.Tensor, shift: torch.Tensor,
+    def __init__(self, block: TokenBlock, table: torch.Tensor, shift: torch.Tensor | None,
                  gamma: torch.Tensor, capacity: int, max_iterations: int) -> None:
         self._block, self._table, self._capacity = block, table, capacity
         self._max_iterations = max_iterations
@@ -185,40 +199,53 @@ class WorkingSet:
         n_topics, n_slots = table.shape[1], block.cols.shape[1]
         self._slots = table.new_empty(capacity * n_slots * n_topics)  # storage of slot_topic
         self._flat = table.new_empty(capacity * n_slots)  # storage of buffer
+        self._past = table.new_empty((CHECK_EVERY + 1) * capacity * n_topics)  # of history
         self._queued = 0  # the next block document to enter
         self.doc = np.zeros(0, dtype=np.int64)  # the block document in each row
         self.start = np.zeros(0, dtype=np.int64)  # the iteration before its first
         self.running = np.zeros(0, dtype=bool)
-        self.running_t = torch.zeros(0, 1, 1, dtype=torch.bool, device=table.device)
         self.t = 0  # iterations done by the working set
         self.next_cap = 0  # no document reaches max_iterations before this iteration
-        self.gamma = self.theta = gamma.new_empty(0, 1, n_topics)
-        self.shift = shift.new_empty(0, 1, 1)
+        self.history = gamma.new_empty(CHECK_EVERY + 1, 0, 1, n_topics)
+        self.theta = gamma.new_empty(0, 1, n_topics)
+        self.shift = None if shift is None else shift.new_empty(0, 1, 1)
         self.n = self.n_stopped = self.width = 0  # rows, frozen ones, slots per row
-        self.due = False  # whether to rebuild before the next iteration
 
-    def stop(self, rows: np.ndarray) -> None:
-        """Freeze `rows` from the next iteration on."""
-        self.running[rows] = False
-        self.n_stopped += rows.shape[0]
-        self.running_t = torch.from_numpy(self.running).view(-1, 1, 1).to(self._table.device)
-        self.due = self.n_stopped == self.n or self.n_stopped * _REBUILD_EVERY >= self.n
-        if self.t >= self.next_cap and not self.due:
-            self.next_cap = int(self.start[self.running].min()) + self._max_iterations
+    def check(self, limit: float, fitted: torch.Tensor) -> bool:
+        """Stop the running documents that stopped during the last `CHECK_EVERY` iterations.
 
-    def rebuild(self, ratio: torch.Tensor | None, fitted: torch.Tensor,
-                ratios: torch.Tensor | None) -> None:
-        """Record the frozen rows' γ into `fitted` and, when given, their n_dw / normaliser
-        (`ratio`, this iteration's, (n, 1, width)) into `ratios` (n_docs, n_slots); then make
-        rows for the running documents and for queued ones up to the capacity."""
+        Iteration j (1..CHECK_EVERY) of those wrote its γ into ``history[j]``; ``history[0]``
+        holds the γ before them. A document stops after the first iteration whose
+        Σ_k |Δγ_dk| is under `limit` or that is its ``max_iterations``-th, and `fitted`
+        (n_docs, n_topics) gets that γ. Moves the last γ to ``history[0]`` for the next
+        iterations and returns whether to `rebuild` now.
+        """
+        history = self.history
+        change = (history[1:] - history[:-1]).abs_().sum(3)  # (CHECK_EVERY, n, 1)
+        done = change.view(CHECK_EVERY, self.n).cpu().numpy() < limit
+        if self.t >= self.next_cap:  # a document may have reached max_iterations
+            after = np.arange(self.t - CHECK_EVERY + 1, self.t + 1)[:, None]
+            done |= after - self.start >= self._max_iterations
+        done &= self.running
+        history[0].copy_(history[-1])
+        stopping = np.flatnonzero(done.any(0))
+        if not stopping.shape[0]:
+            return False
         device = self._table.device
-        frozen = np.flatnonzero(~self.running)
-        if frozen.shape[0]:
-            rows, docs = _index(frozen, device), _index(self.doc[frozen], device)
-            fitted.index_copy_(0, docs, self.gamma.index_select(0, rows).squeeze(1))
-            if ratios is not None and ratio is not None:
-                ratios[:, :self.width].index_copy_(0, docs,
-                                                   ratio.index_select(0, rows).squeeze(1))
+        # Row r's γ after its iteration j is row j * n + r of the history (as a matrix).
+        at = (done[:, stopping].argmax(0) + 1) * self.n + stopping
+        fitted.index_copy_(0, _index(self.doc[stopping], device),
+                           history.view(-1, history.shape[-1]).index_select(0, _index(at, device)))
+        self.running[stopping] = False
+        self.n_stopped += stopping.shape[0]
+        due = self.n_stopped == self.n or self.n_stopped * _REBUILD_EVERY >= self.n
+        if self.t >= self.next_cap and not due:
+            self.next_cap = int(self.start[self.running].min()) + self._max_iterations
+        return due
+
+    def rebuild(self) -> None:
+        """Make rows for the running documents and for queued ones up to the capacity."""
+        device = self._table.device
         n_docs = self._block.cols.shape[0]
         kept = np.flatnonzero(self.running)
         entering = np.arange(self._queued, min(n_docs, self._queued + self._capacity
@@ -226,13 +253,16 @@ class WorkingSet:
         self._queued += entering.shape[0]
         self.doc = np.concatenate([self.doc[kept], entering])
         self.start = np.concatenate([self.start[kept], np.full_like(entering, self.t)])
-        self.n, self.n_stopped, self.due = self.doc.shape[0], 0, False
+        self.n, self.n_stopped = self.doc.shape[0], 0
         self.running = np.ones(self.n, dtype=bool)
         kept_t, entering_t = _index(kept, device), _index(entering, device)
-        self.gamma, self.theta, self.shift = (
+        # New tensors: the kept rows' γ is in the history, which is overwritten below.
+        gamma, self.theta = (
             torch.cat([now.index_select(0, kept_t), start.index_select(0, entering_t)])
-            for now, start in ((self.gamma, self._gamma0), (self.theta, self._theta0),
-                               (self.shift, self._shift0)))
+            for now, start in ((self.history[0], self._gamma0), (self.theta, self._theta0)))
+        if self._shift0 is not None:
+            self.shift = torch.cat([self.shift.index_select(0, kept_t),
+                                    self._shift0.index_select(0, entering_t)])
         if not self.n:
             return
         self.next_cap = int(self.start.min()) + self._max_iterations
@@ -244,3 +274,23 @@ class WorkingSet:
         self.topic_slot = self.slot_topic.transpose(1, 2)
         self.counts = self._block.counts.index_select(0, docs)[:, :width].unsqueeze(1)
         self.buffer = self._flat[:self.n * width].view(self.n, 1, width)
+        self.history = self._past[:(CHECK_EVERY + 1) * self.n * n_topics].view(
+            CHECK_EVERY + 1, self.n, 1, n_topics)
+        self.history[0].copy_(gamma)
+        self.steps = self.history[1:].unbind(0)
+
+    def slot_ratios(self, theta: torch.Tensor) -> torch.Tensor:
+        """n_dw / normaliser_dw at every slot of the block, with θ `theta` (n_docs, n_topics):
+        shape (n_docs, n_slots), 0 at padding. Computed a capacity of documents at a time in
+        the working set's storage, after the E-step."""
+        cols, counts, lengths = self._block.cols, self._block.counts, self._block.lengths
+        ratios = torch.zeros_like(counts)
+        n_topics = self._table.shape[1]
+        for first in range(0, cols.shape[0], self._capacity):
+            last = min(first + self._capacity, cols.shape[0])
+            width = max(int(lengths[first:last].max(initial=1)), 1)
+            slots = gather_slots(self._table, cols[first:last], width,
+                                 out=self._slots[:(last - first) * width * n_topics])
+            norm = torch.bmm(theta[first:last].unsqueeze(1), slots.transpose(1, 2))
+            torch.div(counts[first:last, :width], norm.squeeze(1), out=ratios[first:last, :width])
+        return ratios

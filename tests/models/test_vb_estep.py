@@ -52,24 +52,29 @@ def reference_gamma(X: sp.csr_matrix, word_topic: np.ndarray, alpha: float, gamm
     return fitted
 
 
-@pytest.mark.parametrize("max_iterations", [100, 4])
+@pytest.mark.parametrize(("max_iterations", "alpha"), [(100, 0.1), (4, 0.1), (100, 1e-3)])
 def test_each_document_stops_as_in_sklearn_loop(
-        batch: tuple[sp.csr_matrix, np.ndarray, np.ndarray], max_iterations: int) -> None:
+        batch: tuple[sp.csr_matrix, np.ndarray, np.ndarray], max_iterations: int,
+        alpha: float) -> None:
+    """α = 1e-3 takes the shifted, floored θ of `e_step` (exp(ψ(α)) ≈ e^-1000 underflows)."""
     X, word_topic, gamma0 = batch
-    fitted = fit_gamma(X, torch.as_tensor(word_topic), 0.1, torch.as_tensor(gamma0), 1e-3,
+    fitted = fit_gamma(X, torch.as_tensor(word_topic), alpha, torch.as_tensor(gamma0), 1e-3,
                        max_iterations)
-    expected = reference_gamma(X, word_topic, 0.1, gamma0, 1e-3, max_iterations)
+    expected = reference_gamma(X, word_topic, alpha, gamma0, 1e-3, max_iterations)
+    assert np.isfinite(fitted.numpy()).all()
     np.testing.assert_allclose(fitted.numpy(), expected, rtol=1e-9)
-    np.testing.assert_allclose(fitted[17].numpy(), 0.1)  # no tokens: γ = α
+    np.testing.assert_allclose(fitted[17].numpy(), alpha)  # no tokens: γ = α
 
 
+@pytest.mark.parametrize("alpha", [0.1, 1e-3])
 def test_statistics_match_a_dense_reference(
-        batch: tuple[sp.csr_matrix, np.ndarray, np.ndarray]) -> None:
+        batch: tuple[sp.csr_matrix, np.ndarray, np.ndarray], alpha: float) -> None:
     X, word_topic, gamma0 = batch
     statistics = torch.zeros(K, V, dtype=torch.float64)
-    fitted = fit_gamma(X, torch.as_tensor(word_topic), 0.1, torch.as_tensor(gamma0), 1e-3, 100,
-                       statistics=statistics).numpy()
-    theta = np.exp(psi(fitted))  # any per-document factor cancels
+    fitted = fit_gamma(X, torch.as_tensor(word_topic), alpha, torch.as_tensor(gamma0), 1e-3,
+                       100, statistics=statistics).numpy()
+    log_theta = psi(fitted)
+    theta = np.exp(log_theta - log_theta.max(1, keepdims=True))  # a per-document factor cancels
     dense = X.toarray()
     expected = word_topic * (theta.T @ (dense / (theta @ word_topic)))  # Σ_d n_dw φ_dwk
     np.testing.assert_allclose(statistics.numpy(), expected, rtol=1e-10, atol=1e-12)
