@@ -72,6 +72,7 @@ from models.vb_math import (
     DEVICES,
     DTYPE,
     _coo_tensors,
+    active_columns,
     check_corpus,
     dirichlet_expectation,
     document_bound,
@@ -359,7 +360,7 @@ class OnlineLDA:
         """One online VB update on one mini-batch."""
         lam = self._check_fitted()
         p = self.params
-        active = np.flatnonzero(np.bincount(X.indices, minlength=X.shape[1]))  # sorted, unique
+        X_active, active = active_columns(X)
         columns = self._lookup(vocabulary[active])
         unseen = columns < 0
         if unseen.any():
@@ -377,7 +378,7 @@ class OnlineLDA:
             dtype=DTYPE, device=self.device)
         word_topic = shifted_exp(elog_beta, dim=0)
         sstats = torch.zeros_like(word_topic)
-        fit_gamma(X[:, active], word_topic, p.alpha, gamma0, p.gamma_tolerance, p.max_e_steps,
+        fit_gamma(X_active, word_topic, p.alpha, gamma0, p.gamma_tolerance, p.max_e_steps,
                   statistics=sstats)
 
         self.n_updates_ += 1
@@ -481,14 +482,14 @@ class OnlineLDA:
         A codeword the model has not seen is scored as a λ column at η (not added).
         """
         lam = self._check_fitted()
-        active = np.unique(X.indices)
+        X_active, active = active_columns(X)
         columns = self._lookup(vocabulary[active])
         seen = torch.as_tensor(columns >= 0, device=self.device)
         gathered = torch.full((lam.shape[0], active.shape[0]), self.params.eta, dtype=DTYPE,
                               device=self.device)
         gathered[:, seen] = lam[:, torch.as_tensor(columns[columns >= 0], device=self.device)]
         elog_beta = torch.digamma(gathered) - torch.digamma(lam.sum(1, keepdim=True))
-        return X[:, active], elog_beta
+        return X_active, elog_beta
 
     def _fit_gamma(self, X: Any, vocabulary: Any, whom: str
                    ) -> tuple[sp.csr_matrix, torch.Tensor, torch.Tensor]:

@@ -107,13 +107,14 @@ def token_blocks(X: sp.csr_matrix, n_topics: int, device: torch.device,
         X.eliminate_zeros()
     lengths = np.diff(X.indptr)
     order = np.argsort(lengths, kind="stable")
+    # Padded elements of the block order[start:i + 1]: (i + 1 - start) x the length of its last
+    # (longest) document x n_topics, which grows with i: the block ends where it passes budget.
+    padded_length = np.maximum(lengths[order], 1) * n_topics
     blocks: list[TokenBlock] = []
     start = 0
     while start < order.shape[0]:
-        stop = start + 1
-        while (stop < order.shape[0]
-               and (stop + 1 - start) * max(int(lengths[order[stop]]), 1) * n_topics <= budget):
-            stop += 1
+        size = np.arange(1, order.shape[0] - start + 1) * padded_length[start:]
+        stop = start + max(int(np.searchsorted(size, budget, side="right")), 1)
         blocks.append(_block(X, order[start:stop], device))
         start = stop
     return blocks

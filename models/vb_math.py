@@ -93,6 +93,19 @@ def _coo_tensors(X: sp.csr_matrix, device: torch.device
             torch.as_tensor(X.data, dtype=DTYPE, device=device))
 
 
+def active_columns(X: sp.csr_matrix) -> tuple[sp.csr_matrix, np.ndarray]:
+    """X on the columns that hold a stored count, and those columns (sorted).
+
+    Equal to ``X[:, active]`` with ``active = np.unique(X.indices)``, without scipy's general
+    column indexing (several times slower on a mini-batch).
+    """
+    present = np.bincount(X.indices, minlength=X.shape[1]) > 0
+    new_index = np.cumsum(present) - 1  # of each active column, among the active ones
+    active = np.flatnonzero(present)
+    return sp.csr_matrix((X.data, new_index[X.indices], X.indptr),
+                         shape=(X.shape[0], active.shape[0])), active
+
+
 def check_corpus(X: Any, vocabulary: Any, whom: str) -> tuple[sp.csr_matrix, np.ndarray]:
     """Validate a batch: CSR float64 counts >= 0 and one unique int64 codeword id per column.
 

@@ -13,7 +13,7 @@ from scipy.special import psi
 from models import vb_layout
 from models.vb import OnlineLDA, VBParams
 from models.vb_estep import fit_gamma
-from models.vb_math import shifted_exp
+from models.vb_math import active_columns, shifted_exp
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -116,3 +116,13 @@ def test_token_blocks_cover_every_document_once(
         assert block.counts.sum().item() == rows.sum()
         np.testing.assert_array_equal(block.lengths, np.diff(rows.indptr))
         assert np.all(np.diff(block.lengths) >= 0)  # shortest first
+
+
+def test_active_columns_equal_column_indexing() -> None:
+    rng = np.random.default_rng(3)
+    dense = rng.poisson(0.2, (40, 30)) * (rng.random(30) < 0.6)  # some columns never used
+    X = sp.csr_matrix(dense.astype(np.float64))
+    X_active, active = active_columns(X)
+    np.testing.assert_array_equal(active, np.unique(X.indices))
+    np.testing.assert_array_equal(X_active.toarray(), dense[:, active])
+    assert X_active.has_sorted_indices
