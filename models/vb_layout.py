@@ -41,9 +41,9 @@ WORKING_ELEMENTS = {"cpu": 1 << 17, "cuda": 1 << 25}
 # nothing but its row's share of those iterations.
 CHECK_EVERY = 8
 # A working set is rebuilt when 1/_REBUILD_EVERY of its documents have stopped: a rebuild costs
-# ~30 tensor operations, and carrying a stopped document one more iteration ~1/100 of that; the
-# sum of the two is least near 3 on CPU.
-_REBUILD_EVERY = 3
+# ~20 tensor operations, and carrying a stopped document one more iteration ~1/150 of that; the
+# sum of the two is least near 4 on CPU.
+_REBUILD_EVERY = 4
 
 
 @dataclass(frozen=True)
