@@ -56,9 +56,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 import os
-from dataclasses import dataclass
 from typing import IO, Any
 
 import numpy as np
@@ -66,10 +64,10 @@ import scipy.sparse as sp
 import torch
 
 from models.errors import BadCorpusError, ModelError, NotFittedError
+from models.vb_codebook import Codebook
 from models.vb_estep import e_step, fit_gamma, perplexity_of
 from models.vb_layout import TokenBlock, token_blocks
 from models.vb_math import (
-    DEVICES,
     DTYPE,
     _coo_tensors,
     active_columns,
@@ -80,6 +78,7 @@ from models.vb_math import (
     resolve_device,
     shifted_exp,
 )
+from models.vb_params import NightSummary, VBParams, VBParamsError
 from models.vb_state import STATE_FORMAT, BadStateError, read_state, write_state
 
 __all__ = [
@@ -87,8 +86,8 @@ __all__ = [
     "dirichlet_expectation", "document_bound", "e_step", "fit_gamma", "learning_rate",
     "perplexity_of", "shifted_exp", "token_blocks",
 ]  # fmt: skip
-"""The estimator and, re-exported from `models.vb_math`, `models.vb_estep` and `models.vb_layout`,
-the functions it is built of."""
+"""The estimator and, re-exported from `models.vb_params`, `models.vb_math`, `models.vb_estep` and
+`models.vb_layout`, its parameters and the functions it is built of."""
 
 logger = logging.getLogger(__name__)
 
@@ -97,104 +96,6 @@ _INIT_SHAPE = 100.0
 # Noise of a topic added by add_topics(): λ = η · Gamma(10^4, 10^-4), i.e. η ± 1 %. ψ'(η) ≈ 1/η²
 # makes E[log β] move by about one unit: enough to break ties between topics added together.
 _NEW_TOPIC_SHAPE = 1.0e4
-
-
-class VBParamsError(ModelError, ValueError):
-    """A `VBParams` field outside its bounds."""
-
-    def __init__(self, name: str, value: object, bound: str) -> None:
-        self.name = name
-        self.value = value
-        self.bound = bound
-        super().__init__(f"VBParams: {name}={value!r} should be {bound}")
-
-
-@dataclass(frozen=True)
-class VBParams:
-    """Hyperparameters of online VB LDA (the paper's seed priors as defaults).
-
-    Parameters
-    ----------
-    alpha : float
-        α, the symmetric Dirichlet prior on each document's topic proportions θ (> 0).
-    eta : float
-        η, the symmetric Dirichlet prior on each topic's codeword distribution β (> 0); a new
-        codeword's λ column starts here.
-    kappa : float
-        κ in (0.5, 1], the forgetting rate of the learning rate ρ_t = (τ0 + t)^-κ.
-    tau0 : float
-        τ0 >= 0, which down-weights the early updates.
-    batch_size : int
-        Documents per mini-batch (the paper: 5).
-    gamma_tolerance : float
-        The E-step of a document stops when the mean absolute change of γ_d is under this.
-    max_e_steps : int
-        The most E-step iterations per document (scikit-learn's ``max_doc_update_iter``).
-    prune_threshold : float
-        In [0, 1): `OnlineLDA.prune` removes topics whose share of the expected token
-        assignments since the last prune is under this.
-    topics_added_per_night : int
-        Topics `OnlineLDA.nightly_update` adds before learning a night (>= 0).
-    n_topics : int
-        Topic count of a model that is not seeded from Gibbs counts (the paper: the number of key
-        objects). A seeded model takes its count from the seed.
-    total_docs : int or None
-        D in the M-step. None: the number of documents seen so far, this batch included.
-    seed : int
-        Seeds every random draw (γ initialisation, λ initialisation, new topics).
-    device : {'auto', 'cpu', 'cuda'}
-        'auto' is CUDA when `torch.cuda.is_available()`, else CPU.
-    """
-
-    alpha: float = 0.005
-    eta: float = 0.01
-    kappa: float = 0.7
-    tau0: float = 10.0
-    batch_size: int = 5
-    gamma_tolerance: float = 1e-3
-    max_e_steps: int = 100
-    prune_threshold: float = 0.01
-    topics_added_per_night: int = 1
-    n_topics: int = 12
-    total_docs: int | None = None
-    seed: int = 0
-    device: str = "auto"
-
-    def __post_init__(self) -> None:
-        for name in ("alpha", "eta", "gamma_tolerance"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise VBParamsError(name, value, "a finite number > 0")
-        if not (isinstance(self.kappa, int | float) and 0.5 < self.kappa <= 1.0):
-            raise VBParamsError("kappa", self.kappa, "in (0.5, 1] (Hoffman et al.'s condition "
-                                                     "for convergence)")
-        if not (isinstance(self.tau0, int | float) and math.isfinite(self.tau0)
-                and self.tau0 >= 0):
-            raise VBParamsError("tau0", self.tau0, "a finite number >= 0")
-        if not (isinstance(self.prune_threshold, int | float) and 0 <= self.prune_threshold < 1):
-            raise VBParamsError("prune_threshold", self.prune_threshold, "in [0, 1)")
-        for name, low in (("batch_size", 1), ("max_e_steps", 1), ("n_topics", 1),
-                          ("topics_added_per_night", 0), ("seed", 0)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise VBParamsError(name, value, f"an integer >= {low}")
-        if self.total_docs is not None and (isinstance(self.total_docs, bool)
-                                            or not isinstance(self.total_docs, int)
-                                            or self.total_docs < 1):
-            raise VBParamsError("total_docs", self.total_docs, "None or an integer >= 1")
-        if self.device not in DEVICES:
-            raise VBParamsError("device", self.device, f"one of {DEVICES!r}")
-
-
-@dataclass(frozen=True)
-class NightSummary:
-    """What `OnlineLDA.nightly_update` did: topic ids added and removed, documents learned."""
-
-    added: np.ndarray
-    removed: np.ndarray
-    n_docs: int
-    n_new_codewords: int
-
 
 
 # --------------------------------------------------------------------------------------------
@@ -230,9 +131,7 @@ class OnlineLDA:
         self.device = resolve_device(self.params.device)
         self._rng = np.random.Generator(np.random.PCG64(self.params.seed))
         self._lambda: torch.Tensor | None = None
-        self._vocabulary = np.zeros(0, dtype=np.int64)
-        self._sorted_ids = np.zeros(0, dtype=np.int64)   # _vocabulary sorted, for lookups
-        self._sorted_cols = np.zeros(0, dtype=np.int64)  # the λ column of each sorted id
+        self._codebook = Codebook()
         self._topic_ids = np.zeros(0, dtype=np.int64)
         self._usage = torch.zeros(0, dtype=DTYPE, device=self.device)
         self._next_topic_id = 0
@@ -256,7 +155,7 @@ class OnlineLDA:
 
     @property
     def vocabulary_(self) -> np.ndarray:
-        return self._vocabulary.copy()
+        return self._codebook.ids.copy()
 
     @property
     def topic_ids_(self) -> np.ndarray:
@@ -273,7 +172,7 @@ class OnlineLDA:
 
     @property
     def n_codewords(self) -> int:
-        return int(self._vocabulary.shape[0])
+        return len(self._codebook)
 
     # -- initialisation -----------------------------------------------------------------------
 
@@ -311,24 +210,12 @@ class OnlineLDA:
 
     def _reset(self, lam: torch.Tensor, vocabulary: np.ndarray, n_docs: int) -> None:
         self._lambda = lam
-        self._set_vocabulary(vocabulary)
+        self._codebook = Codebook(vocabulary)
         self._topic_ids = np.arange(lam.shape[0], dtype=np.int64)
         self._next_topic_id = int(lam.shape[0])
         self._usage = torch.zeros(lam.shape[0], dtype=DTYPE, device=self.device)
         self.n_updates_ = 0
         self.n_docs_seen_ = n_docs
-
-    def _set_vocabulary(self, vocabulary: np.ndarray) -> None:
-        self._vocabulary = np.asarray(vocabulary, dtype=np.int64)
-        self._sorted_cols = np.argsort(self._vocabulary, kind="stable")
-        self._sorted_ids = self._vocabulary[self._sorted_cols]
-
-    def _lookup(self, ids: np.ndarray) -> np.ndarray:
-        """The λ column of each codeword id, -1 where unseen."""
-        if self._sorted_ids.shape[0] == 0:
-            return np.full(ids.shape[0], -1, dtype=np.int64)
-        pos = np.searchsorted(self._sorted_ids, ids).clip(max=self._sorted_ids.shape[0] - 1)
-        return np.where(self._sorted_ids[pos] == ids, self._sorted_cols[pos], -1)
 
     # -- learning ----------------------------------------------------------------------------
 
@@ -361,15 +248,10 @@ class OnlineLDA:
         lam = self._check_fitted()
         p = self.params
         X_active, active = active_columns(X)
-        columns = self._lookup(vocabulary[active])
-        unseen = columns < 0
-        if unseen.any():
-            new_ids = vocabulary[active][unseen]
-            columns[unseen] = np.arange(self.n_codewords, self.n_codewords + new_ids.shape[0])
-            fresh = torch.full((lam.shape[0], new_ids.shape[0]), p.eta, dtype=DTYPE,
-                               device=self.device)
+        columns, n_new = self._codebook.add(vocabulary[active])
+        if n_new:  # new codewords' columns start at the prior
+            fresh = torch.full((lam.shape[0], n_new), p.eta, dtype=DTYPE, device=self.device)
             lam = torch.cat([lam, fresh], dim=1)
-            self._set_vocabulary(np.concatenate([self._vocabulary, new_ids]))
         columns_t = torch.as_tensor(columns, device=self.device)
         elog_beta = (torch.digamma(lam[:, columns_t])
                      - torch.digamma(lam.sum(1, keepdim=True)))
@@ -483,7 +365,7 @@ class OnlineLDA:
         """
         lam = self._check_fitted()
         X_active, active = active_columns(X)
-        columns = self._lookup(vocabulary[active])
+        columns = self._codebook.columns(vocabulary[active])
         seen = torch.as_tensor(columns >= 0, device=self.device)
         gathered = torch.full((lam.shape[0], active.shape[0]), self.params.eta, dtype=DTYPE,
                               device=self.device)
@@ -547,7 +429,7 @@ class OnlineLDA:
             "format": STATE_FORMAT,
             "params": dataclasses.asdict(self.params),
             "lambda": lam.cpu().numpy().copy(),
-            "vocabulary": self._vocabulary.copy(),
+            "vocabulary": self._codebook.ids.copy(),
             "topic_ids": self._topic_ids.copy(),
             "usage": self._usage.cpu().numpy().copy(),
             "n_updates": self.n_updates_,
@@ -574,7 +456,7 @@ class OnlineLDA:
             raise BadStateError("state dict", "lambda, vocabulary, topic_ids and usage disagree "
                                               "in shape")
         model._lambda = torch.as_tensor(lam.copy(), dtype=DTYPE, device=model.device)
-        model._set_vocabulary(np.asarray(state["vocabulary"], dtype=np.int64).copy())
+        model._codebook = Codebook(np.asarray(state["vocabulary"], dtype=np.int64).copy())
         model._topic_ids = np.asarray(state["topic_ids"], dtype=np.int64).copy()
         model._usage = torch.as_tensor(np.asarray(state["usage"], dtype=np.float64).copy(),
                                        device=model.device)
