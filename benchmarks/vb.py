@@ -3,12 +3,13 @@
 Run ``python -m benchmarks.vb [--docs N] [--codewords V] [--topics K] [--batch-sizes 16,256,1024]
 [--repeats R] [--threads T]``. Every library makes one pass, in mini-batches, over the same
 synthetic LDA corpus (fixed vocabulary, so all three can run) with the same K, batch size, priors
-(α, η), learning-rate schedule (κ, τ0), E-step tolerance (1e-3) and cap (100 iterations), in
-float64; the figures are the medians over R runs of documents and tokens per second, one pass
-each, from a fresh model (the implementations take turns; "cpu s" is the process CPU time,
-steadier than wall time on a shared machine). Ours also runs on CUDA when a GPU is available.
-The issue's goal: at least 2x scikit-learn on CPU at batch sizes of 256 and more. Prints;
-asserts nothing.
+(α, η), learning-rate schedule (κ, τ0), E-step tolerance (1e-3) and cap (100 iterations); the
+figures are the medians over R runs of documents and tokens per second, one pass each, from a
+fresh model (the implementations take turns; "cpu s" is the process CPU time, steadier than wall
+time on a shared machine). In float64 all three; in float32 ours (``e_step_dtype='float32'``)
+and scikit-learn given float32 counts, which runs its E-step in float32: each is compared with
+scikit-learn in the same precision. Ours also runs on CUDA when a GPU is available. The issue's
+goal: at least 2x scikit-learn on CPU at batch sizes of 256 and more. Prints; asserts nothing.
 
 scikit-learn (``partial_fit``, ``n_jobs=None``) and gensim (``LdaModel.update``) run their E-steps
 on one core; torch gets ``--threads`` (default 1, the same footing).
@@ -29,6 +30,7 @@ import torch
 from models.vb import OnlineLDA, VBParams
 
 ALPHA, ETA, KAPPA, TAU0 = 0.1, 0.01, 0.7, 10.0
+SK64, SK32 = "sklearn partial_fit (float64)", "sklearn partial_fit (float32)"
 
 
 def make_corpus(n_docs: int, n_codewords: int, n_topics: int, doc_length: int,
@@ -42,9 +44,11 @@ def make_corpus(n_docs: int, n_codewords: int, n_topics: int, doc_length: int,
     return sp.csr_matrix(counts.astype(np.float64))
 
 
-def run_ours(X: sp.csr_matrix, n_topics: int, batch: int, device: str) -> Callable[[], None]:
+def run_ours(X: sp.csr_matrix, n_topics: int, batch: int, device: str,
+             e_step_dtype: str = "float64") -> Callable[[], None]:
     params = VBParams(alpha=ALPHA, eta=ETA, kappa=KAPPA, tau0=TAU0, batch_size=batch,
-                      n_topics=n_topics, total_docs=X.shape[0], device=device)
+                      n_topics=n_topics, total_docs=X.shape[0], device=device,
+                      e_step_dtype=e_step_dtype)
     vocabulary = np.arange(X.shape[1], dtype=np.int64)
 
     def run() -> None:
@@ -118,25 +122,32 @@ def main() -> None:
     print(f"online VB LDA: {X.shape[0]} docs, {X.shape[1]} codewords, {int(tokens)} tokens "
           f"({X.nnz} non-zeros), K={args.topics}, one pass; torch threads {args.threads}; "
           f"median of {args.repeats}")
-    print(f"{'batch':>6} {'implementation':<22} {'wall s':>8} {'cpu s':>8} {'docs/s':>9} "
+    print(f"{'batch':>6} {'implementation':<33} {'wall s':>8} {'cpu s':>8} {'docs/s':>9} "
           f"{'tokens/s':>11} {'vs sklearn':>10}")
+    X32 = X.astype(np.float32)
     for batch in (int(b) for b in args.batch_sizes.split(",")):
-        runs: dict[str, Callable[[], None] | None] = {
-            "awh OnlineLDA (cpu)": run_ours(X, args.topics, batch, "cpu"),
-            "sklearn partial_fit": run_sklearn(X, args.topics, batch),
-            "gensim LdaModel.update": run_gensim(X, args.topics, batch),
+        # Each run with the scikit-learn run of its precision, which its ratio is to.
+        runs: dict[str, tuple[Callable[[], None] | None, str]] = {
+            "awh OnlineLDA (cpu, float64)": (run_ours(X, args.topics, batch, "cpu"), SK64),
+            SK64: (run_sklearn(X, args.topics, batch), SK64),
+            "gensim LdaModel.update (float64)": (run_gensim(X, args.topics, batch), SK64),
+            "awh OnlineLDA (cpu, float32)": (run_ours(X, args.topics, batch, "cpu", "float32"),
+                                             SK32),
+            SK32: (run_sklearn(X32, args.topics, batch), SK32),
         }
         if torch.cuda.is_available():
-            runs["awh OnlineLDA (cuda)"] = run_ours(X, args.topics, batch, "cuda")
-        seconds = median_seconds({name: run for name, run in runs.items() if run is not None},
-                                 args.repeats)
-        for name, run in runs.items():
+            for dtype, reference in (("float64", SK64), ("float32", SK32)):
+                runs[f"awh OnlineLDA (cuda, {dtype})"] = (
+                    run_ours(X, args.topics, batch, "cuda", dtype), reference)
+        seconds = median_seconds({name: run for name, (run, _) in runs.items()
+                                  if run is not None}, args.repeats)
+        for name, (run, reference) in runs.items():
             if run is None:
-                print(f"{batch:>6} {name:<22} {'(not installed)':>8}")
+                print(f"{batch:>6} {name:<33} {'(not installed)':>8}")
                 continue
             s, cpu = seconds[name]
-            print(f"{batch:>6} {name:<22} {s:>8.3f} {cpu:>8.3f} {X.shape[0] / s:>9.0f} "
-                  f"{tokens / s:>11.0f} {seconds['sklearn partial_fit'][0] / s:>9.2f}x")
+            print(f"{batch:>6} {name:<33} {s:>8.3f} {cpu:>8.3f} {X.shape[0] / s:>9.0f} "
+                  f"{tokens / s:>11.0f} {seconds[reference][0] / s:>9.2f}x")
 
 
 if __name__ == "__main__":

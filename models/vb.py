@@ -28,16 +28,18 @@ One update on a mini-batch of S documents (t counts updates from 1, as scikit-le
    corpus size: ``total_docs`` when set, else the documents seen so far (gensim's choice for a
    stream of unknown length; the Gibbs seed counts as its ``n_docs`` documents).
 
-Numerics: everything is float64 on one torch device (CPU by default, CUDA when asked for or, with
-``device='auto'``, when present). exp(E[log β]) of a fresh column is about e^-100 (ψ(0.01) ≈ -100)
-and exp(E[log θ]) about e^-200 for α = 0.005: both underflow float32, and scikit-learn's
-``+ 1e-16`` guard erases them. Here β is shifted per codeword by its maximum over topics before
-exponentiating, and, for α under ~0.0017 only, θ per document by ψ of its mean γ
-(`models.vb_estep`); the shifts cancel exactly in φ's normalisation, so the update is unchanged and
-nothing underflows. The E-step is vectorised over documents: each document is a padded row of its
-distinct codewords, and a working set of documents sized to stay in the CPU's cache iterates as
-two batched matrix-vector products per step, documents leaving as they converge and queued ones
-taking their rows (`models.vb_layout`); D x K x V is never formed.
+Numerics: everything runs on one torch device (CPU by default, CUDA when asked for or, with
+``device='auto'``, when present). λ, E[log β] and the M-step are float64; the E-step is float64 by
+default, float32 with ``e_step_dtype='float32'`` (about twice the documents per operation).
+exp(E[log β]) of a fresh column is about e^-100 (ψ(0.01) ≈ -100) and exp(E[log θ]) about e^-200
+for α = 0.005: both underflow float32, and scikit-learn's ``+ 1e-16`` guard erases them. Here β is
+shifted per codeword by its maximum over topics before exponentiating, and, where α is small for
+the dtype, θ per document by ψ of its mean γ, its logarithm floored far under the dtype's
+precision (`models.vb_estep`); the shifts cancel exactly in φ's normalisation, so the update is
+unchanged and nothing underflows. The E-step is vectorised over documents: each document is a
+padded row of its distinct codewords, and a working set of documents sized to stay in the CPU's
+cache iterates as two batched matrix-vector products per step, documents leaving as they converge
+and queued ones taking their rows (`models.vb_layout`); D x K x V is never formed.
 
 A nightly run (DESIGN §11) is `OnlineLDA.nightly_update`: add topics, learn the night's documents
 in mini-batches, prune. The state is a plain dict (`OnlineLDA.state_dict`) saved as one ``.npz``
@@ -69,6 +71,7 @@ from models.vb_estep import e_step, fit_gamma, perplexity_of
 from models.vb_layout import TokenBlock, token_blocks
 from models.vb_math import (
     DTYPE,
+    E_STEP_DTYPES,
     _coo_tensors,
     active_columns,
     check_corpus,
@@ -129,6 +132,7 @@ class OnlineLDA:
     def __init__(self, params: VBParams | None = None) -> None:
         self.params = params if params is not None else VBParams()
         self.device = resolve_device(self.params.device)
+        self._e_step_dtype = E_STEP_DTYPES[self.params.e_step_dtype]
         self._rng = np.random.Generator(np.random.PCG64(self.params.seed))
         self._lambda: torch.Tensor | None = None
         self._codebook = Codebook()
@@ -258,8 +262,8 @@ class OnlineLDA:
         gamma0 = torch.as_tensor(
             self._rng.gamma(_INIT_SHAPE, 1.0 / _INIT_SHAPE, (X.shape[0], lam.shape[0])),
             dtype=DTYPE, device=self.device)
-        word_topic = shifted_exp(elog_beta, dim=0)
-        sstats = torch.zeros_like(word_topic)
+        word_topic = shifted_exp(elog_beta, dim=0).to(self._e_step_dtype)
+        sstats = torch.zeros(word_topic.shape, dtype=DTYPE, device=self.device)  # summed in float64
         fit_gamma(X_active, word_topic, p.alpha, gamma0, p.gamma_tolerance, p.max_e_steps,
                   statistics=sstats)
 
@@ -375,13 +379,15 @@ class OnlineLDA:
 
     def _fit_gamma(self, X: Any, vocabulary: Any, whom: str
                    ) -> tuple[sp.csr_matrix, torch.Tensor, torch.Tensor]:
-        """(X on its active codewords, their E[log β], γ fitted from ones): no random start."""
+        """(X on its active codewords, their E[log β], γ fitted from ones in float64): no random
+        start."""
         X, vocabulary = check_corpus(X, vocabulary, whom)
         X_active, elog_beta = self._batch_beta(X, vocabulary)
+        word_topic = shifted_exp(elog_beta, dim=0).to(self._e_step_dtype)
         gamma0 = torch.ones(X.shape[0], self.n_topics, dtype=DTYPE, device=self.device)
-        gamma = fit_gamma(X_active, shifted_exp(elog_beta, dim=0), self.params.alpha, gamma0,
+        gamma = fit_gamma(X_active, word_topic, self.params.alpha, gamma0,
                           self.params.gamma_tolerance, self.params.max_e_steps)
-        return X_active, elog_beta, gamma
+        return X_active, elog_beta, gamma.to(DTYPE)
 
     def transform(self, X: Any, vocabulary: Any) -> np.ndarray:
         """Topic proportions of documents (normalised γ), the model unchanged.

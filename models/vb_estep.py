@@ -24,15 +24,18 @@ import scipy.sparse as sp
 import torch
 
 from models.vb_layout import (
-    WORKING_ELEMENTS,
+    WORKING_BYTES,
     TokenBlock,
     WorkingSet,
+    slot_table,
     token_blocks,
 )
 from models.vb_math import DTYPE, _coo_tensors, dirichlet_expectation, document_bound, shifted_exp
 
-# The floor of log θ_dk (shifted as in `e_step`): e^-600 ≈ 3e-261.
-LOG_THETA_FLOOR = -600.0
+# The floor of log θ_dk (shifted as in `e_step`) in each E-step dtype: far above the dtype's
+# smallest normal number (e^-708, e^-87), so that n_dw / normaliser stays finite, and far below
+# its precision (e^-36, e^-16), so that the floor changes nothing that can be seen.
+LOG_THETA_FLOOR = {torch.float64: -600.0, torch.float32: -60.0}
 
 # torch warns once per process that CSR tensors are in beta; the statistics use only their
 # stable part (construction and a CSR x dense product). Take the warning here, where it says
@@ -47,13 +50,14 @@ def theta_of(gamma: torch.Tensor, shift: torch.Tensor | None, *,
              out: torch.Tensor | None = None) -> torch.Tensor:
     """exp(E[log θ]) up to a per-document factor, which cancels in φ.
 
-    exp(ψ(γ)) when `shift` is None, else exp(max(ψ(γ) - shift, LOG_THETA_FLOOR)) with `shift`
-    one value per document, broadcasting against `gamma` (see `e_step` for which and why).
+    exp(ψ(γ)) when `shift` is None, else exp(max(ψ(γ) - shift, floor)) with `shift`
+    one value per document, broadcasting against `gamma`, and floor ``LOG_THETA_FLOOR`` of
+    `gamma`'s dtype (see `e_step` for which and why).
     `out` may be a tensor of `gamma`'s shape, and is returned.
     """
     log_theta = torch.digamma(gamma, out=out)
     if shift is not None:
-        log_theta.sub_(shift).clamp_min_(LOG_THETA_FLOOR)
+        log_theta.sub_(shift).clamp_min_(LOG_THETA_FLOOR[gamma.dtype])
     return log_theta.exp_()
 
 
@@ -71,11 +75,12 @@ def e_step(block: TokenBlock, word_topic: torch.Tensor, alpha: float, gamma: tor
     ----------
     block : TokenBlock
         The documents' codewords and counts.
-    word_topic : tensor of shape (n_topics, n_words), float64
-        exp(E[log β]) of the batch's codewords, shifted per codeword (`shifted_exp`).
+    word_topic : tensor of shape (n_topics, n_words), float64 or float32
+        exp(E[log β]) of the batch's codewords, shifted per codeword (`shifted_exp`); its dtype
+        is the E-step's (the block's counts have it too).
     alpha : float
         α.
-    gamma : tensor of shape (n_docs, n_topics), float64
+    gamma : tensor of shape (n_docs, n_topics), `word_topic`'s dtype
         The starting γ of the block's documents (not modified).
     tolerance : float
         Stop a document when mean_k |γ_dk - γ'_dk| < tolerance.
@@ -86,30 +91,31 @@ def e_step(block: TokenBlock, word_topic: torch.Tensor, alpha: float, gamma: tor
 
     Returns
     -------
-    gamma : tensor of shape (n_docs, n_topics), float64
-    statistics : tensor of shape (n_topics, n_words), float64, or None
+    gamma : tensor of shape (n_docs, n_topics), `word_topic`'s dtype
+    statistics : tensor of shape (n_topics, n_words), `word_topic`'s dtype, or None
         Sums to the block's token count.
     """
-    n_topics = word_topic.shape[0]
+    n_topics, dtype = word_topic.shape[0], word_topic.dtype
     n_docs = block.cols.shape[0]
     device = word_topic.device
-    table = torch.cat([word_topic.T, word_topic.new_ones(1, n_topics)])  # (n_words + 1, K)
+    table = slot_table(word_topic)  # (n_words + 1, K)
     # exp(E log θ_dk) = exp(ψ(γ_dk) - ψ(Σ_k γ_dk)) up to a per-document factor, which cancels
-    # in φ, so θ is exp(ψ(γ_dk)). As γ_dk >= α, that is at least exp(ψ(α)); for α >= ~0.0017
-    # (ψ(α) >= LOG_THETA_FLOOR) every normaliser is then at least e^LOG_THETA_FLOOR (each
-    # codeword's largest exp(E log β) is 1), and n_dw / normaliser stays finite. A smaller α
-    # could underflow θ: then the factor is exp(-ψ(α + N_d / K)) (after one update
-    # Σ_k γ_dk = Kα + N_d, so the largest γ_dk is at least that mean and its θ at least 1), and
-    # log θ is floored at LOG_THETA_FLOOR. The random start gets its own shift.
+    # in φ, so θ is exp(ψ(γ_dk)). As γ_dk >= α, that is at least exp(ψ(α)); where ψ(α) is at
+    # least the dtype's LOG_THETA_FLOOR (α >= ~0.0017 in float64, ~0.017 in float32) every
+    # normaliser is then at least e^floor (each codeword's largest exp(E log β) is 1), and
+    # n_dw / normaliser stays finite. A smaller α could underflow θ: then the factor is
+    # exp(-ψ(α + N_d / K)) (after one update Σ_k γ_dk = Kα + N_d, so the largest γ_dk is at
+    # least that mean and its θ at least 1), and log θ is floored. The random start gets its
+    # own shift.
     shift = None
-    if float(torch.digamma(torch.tensor(alpha, dtype=DTYPE))) < LOG_THETA_FLOOR:
+    if float(torch.digamma(torch.tensor(alpha, dtype=DTYPE))) < LOG_THETA_FLOOR[dtype]:
         shift = torch.digamma(block.counts.sum(1, keepdim=True) / n_topics + alpha).unsqueeze(1)
     typical = max(int(np.ceil(block.lengths.mean())), 1)
-    capacity = WORKING_ELEMENTS.get(device.type, WORKING_ELEMENTS["cuda"])
+    capacity = WORKING_BYTES.get(device.type, WORKING_BYTES["cuda"]) // word_topic.element_size()
     capacity = min(n_docs, max(1, capacity // (n_topics * typical)))
     rows = WorkingSet(block, table, shift, gamma, capacity, max_iterations)
     fitted = torch.empty_like(gamma)
-    alpha_t = torch.tensor(alpha, dtype=DTYPE, device=device)
+    alpha_t = torch.tensor(alpha, dtype=dtype, device=device)
     limit = tolerance * n_topics  # mean_k |Δγ_dk| < tolerance, as a sum
     while True:
         rows.rebuild()
@@ -161,21 +167,23 @@ def fit_gamma(X: sp.csr_matrix, word_topic: torch.Tensor, alpha: float, gamma: t
     ----------
     X : sparse matrix of shape (n_docs, n_words)
         Counts over the batch's active codewords.
-    word_topic : tensor of shape (n_topics, n_words), float64
-        Shifted exp(E[log β]) of those codewords.
+    word_topic : tensor of shape (n_topics, n_words), float64 or float32
+        Shifted exp(E[log β]) of those codewords; its dtype is the E-step's.
     alpha, tolerance, max_iterations
         As in `e_step`.
-    gamma : tensor of shape (n_docs, n_topics), float64
-        The starting γ.
+    gamma : tensor of shape (n_docs, n_topics)
+        The starting γ (in any float dtype).
     statistics : tensor of shape (n_topics, n_words), float64, optional
         When given (for an update), the sufficient statistics Σ_d n_dw φ_dwk are added to it.
 
     Returns
     -------
-    gamma : tensor of shape (n_docs, n_topics), float64
+    gamma : tensor of shape (n_docs, n_topics), `word_topic`'s dtype
     """
+    gamma = gamma.to(word_topic.dtype)
     fitted = torch.empty_like(gamma)
-    for block in token_blocks(X, word_topic.shape[0], word_topic.device):
+    for block in token_blocks(X, word_topic.shape[0], word_topic.device,
+                              dtype=word_topic.dtype):
         block_gamma, block_statistics = e_step(
             block, word_topic, alpha, gamma[block.docs], tolerance, max_iterations,
             with_statistics=statistics is not None)

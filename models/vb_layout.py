@@ -11,7 +11,8 @@ layout (times from a 2-core x86 CPU, one thread, K = 20 topics, ~110 codewords p
   them, so an iteration should cover many documents. But the gathered matrices of a whole
   mini-batch (256 documents: 5 MB) do not stay in the core's cache between iterations, and
   streamed from memory the products run ~3x slower. The working set balances the two: ~60
-  documents (1 MB) iterate together, and as they stop, queued documents take their rows.
+  documents (1 MB; ~120 in float32) iterate together, and as they stop, queued documents take
+  their rows.
 - Which documents have stopped is read on the host, which costs a transfer (a sync on CUDA) and
   ~15 small operations: it is done every `CHECK_EVERY` iterations, from the γ those iterations
   left in the working set's history, so that each document still stops exactly where
@@ -33,9 +34,9 @@ from models.vb_math import shifted_exp
 # mini-batch of 1024 documents of ~150 codewords is one block (3e6 elements), and the cap only
 # bounds the memory of `transform` on a large corpus.
 BLOCK_ELEMENTS = {"cpu": 1 << 23, "cuda": 1 << 25}
-# Padded elements of a working set: 1 MB on CPU (see the module docstring); on CUDA, enough to
-# fill the device.
-WORKING_ELEMENTS = {"cpu": 1 << 17, "cuda": 1 << 25}
+# Bytes of a working set's exp(E log β) at its slots: 1 MB on CPU (see the module docstring),
+# twice the documents in float32 as in float64; on CUDA, enough to fill the device.
+WORKING_BYTES = {"cpu": 1 << 20, "cuda": 1 << 28}
 # Iterations between looks at which documents have stopped: each look costs a host transfer and
 # ~10 small operations; a document found stopped up to CHECK_EVERY - 1 iterations late costs
 # nothing but its row's share of those iterations.
@@ -57,7 +58,7 @@ class TokenBlock:
     cols : tensor of shape (n_docs, n_slots), int64
         Batch-codeword index of each (document, slot); padding slots hold ``n_words`` (one past
         the last codeword).
-    counts : tensor of shape (n_docs, n_slots), float64
+    counts : tensor of shape (n_docs, n_slots), the E-step's dtype
         n_dw of each slot; padding slots hold 0.
     lengths : ndarray of shape (n_docs,), int64
         Each document's number of distinct codewords (slots before the padding), on the host.
@@ -78,7 +79,8 @@ class TokenBlock:
 
 
 def token_blocks(X: sp.csr_matrix, n_topics: int, device: torch.device,
-                 max_elements: int | None = None) -> list[TokenBlock]:
+                 max_elements: int | None = None, dtype: torch.dtype = torch.float64
+                 ) -> list[TokenBlock]:
     """Split a batch into blocks of documents of similar length (padding stays small).
 
     Documents are sorted by their number of distinct codewords and cut into blocks whose padded
@@ -93,6 +95,8 @@ def token_blocks(X: sp.csr_matrix, n_topics: int, device: torch.device,
     n_topics : int
     device : torch.device
     max_elements : int, optional
+    dtype : torch.dtype
+        Of the counts: the E-step's.
 
     Returns
     -------
@@ -115,12 +119,13 @@ def token_blocks(X: sp.csr_matrix, n_topics: int, device: torch.device,
     while start < order.shape[0]:
         size = np.arange(1, order.shape[0] - start + 1) * padded_length[start:]
         stop = start + max(int(np.searchsorted(size, budget, side="right")), 1)
-        blocks.append(_block(X, order[start:stop], device))
+        blocks.append(_block(X, order[start:stop], device, dtype))
         start = stop
     return blocks
 
 
-def _block(X: sp.csr_matrix, docs: np.ndarray, device: torch.device) -> TokenBlock:
+def _block(X: sp.csr_matrix, docs: np.ndarray, device: torch.device,
+           dtype: torch.dtype) -> TokenBlock:
     """The `TokenBlock` of rows `docs` of X."""
     rows = X[docs]
     lengths = np.diff(rows.indptr).astype(np.int64)
@@ -136,32 +141,50 @@ def _block(X: sp.csr_matrix, docs: np.ndarray, device: torch.device) -> TokenBlo
     return TokenBlock(
         docs=torch.as_tensor(docs, dtype=torch.int64, device=device),
         cols=torch.as_tensor(cols.reshape(-1, n_slots), device=device),
-        counts=torch.as_tensor(counts.reshape(-1, n_slots), device=device),
+        counts=torch.as_tensor(counts.reshape(-1, n_slots), dtype=dtype, device=device),
         lengths=lengths,
         word_ptr=torch.as_tensor(by_word.indptr, dtype=torch.int32, device=device),
         word_docs=torch.as_tensor(by_word.indices, dtype=torch.int32, device=device),
         word_slots=torch.as_tensor(by_word.data, dtype=torch.int64, device=device))
 
 
-def gather_slots(table: torch.Tensor, cols: torch.Tensor, width: int, *,
-                 out: torch.Tensor | None = None) -> torch.Tensor:
-    """exp(E log β) at the first `width` slots of some documents: (n_docs, width, n_topics).
+def slot_table(word_topic: torch.Tensor) -> torch.Tensor:
+    """exp(E log β) of a batch's codewords and, last, a row of ones for padding slots (their
+    normaliser stays positive; their count is 0): (n_words + 1, n_topics), stored as
+    `gather_topic_slots` reads it, row-major in float64, column-major in float32."""
+    ones = word_topic.new_ones(word_topic.shape[0], 1)
+    if word_topic.dtype == torch.float64:
+        return torch.cat([word_topic, ones], dim=1).T.contiguous()
+    return torch.cat([word_topic, ones], dim=1).T
+
+
+def gather_topic_slots(table: torch.Tensor, cols: torch.Tensor, width: int,
+                       out: torch.Tensor) -> torch.Tensor:
+    """exp(E log β) at the first `width` slots of some documents: a view (n_docs, K, width).
+
+    The storage layout is the one torch's two products of an iteration read fastest for the
+    dtype, measured on CPU: in float64 either layout is as fast, and the table's rows are
+    gathered slot-major (the cheapest gather, ~4x a transposing one); in float32 the
+    slot-major layout makes the first product ~3x slower, and the table's columns are gathered
+    topic-major, K x (documents x width), whose strided view the products read at full speed.
 
     Parameters
     ----------
-    table : tensor of shape (n_words + 1, n_topics), float64
-        exp(E log β) of the batch's codewords and, last, a row of ones for padding slots
-        (their normaliser stays positive; their count is 0).
+    table : tensor of shape (n_words + 1, n_topics)
+        From `slot_table`.
     cols : tensor of shape (n_docs, n_slots), int64
         `TokenBlock.cols` of the documents (n_slots >= width).
-    out : tensor of n_docs x width x n_topics elements, optional
-        Where to write (contiguous).
+    out : tensor of at least n_docs x n_topics x width elements
+        The storage written.
     """
+    n_docs, n_topics = cols.shape[0], table.shape[1]
     index = cols[:, :width].reshape(-1)
-    if out is None:
-        return table.index_select(0, index).view(cols.shape[0], width, table.shape[1])
-    torch.index_select(table, 0, index, out=out.view(-1, table.shape[1]))
-    return out.view(cols.shape[0], width, table.shape[1])
+    storage = out[:n_docs * width * n_topics]
+    if table.dtype == torch.float64:
+        torch.index_select(table, 0, index, out=storage.view(-1, n_topics))
+        return storage.view(n_docs, width, n_topics).transpose(1, 2)
+    torch.index_select(table.T, 1, index, out=storage.view(n_topics, -1))
+    return storage.view(n_topics, n_docs, width).permute(1, 0, 2)
 
 
 def _index(positions: np.ndarray, device: torch.device) -> torch.Tensor:
@@ -184,8 +207,8 @@ class WorkingSet:
     set only, contiguously, so that the batched products need no copies; per-row tensors keep
     a singleton middle dimension, the shape those products take and give.
 
-    Attributes the E-step reads: ``slot_topic`` (n, width, K) exp(E log β) per slot and its
-    transpose ``topic_slot``; ``counts`` (n, 1, width); ``buffer`` (n, 1, width) scratch;
+    Attributes the E-step reads: ``topic_slot`` (n, K, width) exp(E log β) per slot and its
+    transpose ``slot_topic``; ``counts`` (n, 1, width); ``buffer`` (n, 1, width) scratch;
     ``history`` (CHECK_EVERY, n, 1, K) the γ of the last iterations; ``gamma``, ``theta``
     (n, 1, K) γ and exp(E log θ) (shifted by ``shift``, (n, 1, 1), or None: see `e_step`).
     """
@@ -198,7 +221,7 @@ class WorkingSet:
         self._shift0, self._gamma0 = shift, gamma.unsqueeze(1)
         self._theta0 = shifted_exp(torch.digamma(self._gamma0))
         n_topics, n_slots = table.shape[1], block.cols.shape[1]
-        self._slots = table.new_empty(capacity * n_slots * n_topics)  # storage of slot_topic
+        self._slots = table.new_empty(capacity * n_slots * n_topics)  # storage of topic_slot
         self._flat = table.new_empty(capacity * n_slots)  # storage of buffer
         self._past = table.new_empty((CHECK_EVERY + 1) * capacity * n_topics)  # of history
         self._queued = 0  # the next block document to enter
@@ -270,9 +293,9 @@ class WorkingSet:
         docs = _index(self.doc, device)
         self.width = width = int(self._block.lengths[self.doc].max(initial=1))
         n_topics = self._table.shape[1]
-        self.slot_topic = gather_slots(self._table, self._block.cols.index_select(0, docs),
-                                       width, out=self._slots[:self.n * width * n_topics])
-        self.topic_slot = self.slot_topic.transpose(1, 2)
+        self.topic_slot = gather_topic_slots(self._table, self._block.cols.index_select(0, docs),
+                                             width, self._slots)
+        self.slot_topic = self.topic_slot.transpose(1, 2)
         self.counts = self._block.counts.index_select(0, docs)[:, :width].unsqueeze(1)
         self.buffer = self._flat[:self.n * width].view(self.n, 1, width)
         self.history = self._past[:(CHECK_EVERY + 1) * self.n * n_topics].view(
@@ -286,12 +309,10 @@ class WorkingSet:
         the working set's storage, after the E-step."""
         cols, counts, lengths = self._block.cols, self._block.counts, self._block.lengths
         ratios = torch.zeros_like(counts)
-        n_topics = self._table.shape[1]
         for first in range(0, cols.shape[0], self._capacity):
             last = min(first + self._capacity, cols.shape[0])
             width = max(int(lengths[first:last].max(initial=1)), 1)
-            slots = gather_slots(self._table, cols[first:last], width,
-                                 out=self._slots[:(last - first) * width * n_topics])
-            norm = torch.bmm(theta[first:last].unsqueeze(1), slots.transpose(1, 2))
+            slots = gather_topic_slots(self._table, cols[first:last], width, self._slots)
+            norm = torch.bmm(theta[first:last].unsqueeze(1), slots)
             torch.div(counts[first:last, :width], norm.squeeze(1), out=ratios[first:last, :width])
         return ratios

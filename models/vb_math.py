@@ -18,6 +18,7 @@ from models.errors import BadCorpusError, ModelError
 
 DTYPE = torch.float64
 DEVICES = ("auto", "cpu", "cuda")
+E_STEP_DTYPES = {"float64": torch.float64, "float32": torch.float32}
 
 # --------------------------------------------------------------------------------------------
 # The math: pure functions on tensors.

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from models.errors import ModelError
-from models.vb_math import DEVICES
+from models.vb_math import DEVICES, E_STEP_DTYPES
 
 
 class VBParamsError(ModelError, ValueError):
@@ -60,6 +60,11 @@ class VBParams:
         Seeds every random draw (γ initialisation, λ initialisation, new topics).
     device : {'auto', 'cpu', 'cuda'}
         'auto' is CUDA when `torch.cuda.is_available()`, else CPU.
+    e_step_dtype : {'float64', 'float32'}
+        Of the E-step (γ, θ and the shifted exp(E[log β]) it multiplies). float64 repeats
+        scikit-learn's per-document loop to ~1e-9; float32 runs about twice the documents per
+        operation, agrees to ~1e-5, and may stop a document an iteration apart from it. λ,
+        E[log β] and the M-step are float64 either way.
     """
 
     alpha: float = 0.005
@@ -75,6 +80,7 @@ class VBParams:
     total_docs: int | None = None
     seed: int = 0
     device: str = "auto"
+    e_step_dtype: str = "float64"
 
     def __post_init__(self) -> None:
         for name in ("alpha", "eta", "gamma_tolerance"):
@@ -100,6 +106,9 @@ class VBParams:
             raise VBParamsError("total_docs", self.total_docs, "None or an integer >= 1")
         if self.device not in DEVICES:
             raise VBParamsError("device", self.device, f"one of {DEVICES!r}")
+        if self.e_step_dtype not in E_STEP_DTYPES:
+            raise VBParamsError("e_step_dtype", self.e_step_dtype,
+                                f"one of {tuple(E_STEP_DTYPES)!r}")
 
 
 @dataclass(frozen=True)

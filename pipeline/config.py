@@ -170,6 +170,8 @@ class VBSection:
     prune_threshold: float = _param(0.01, "a topic whose share of use falls under this is pruned")
     device: str = _param("auto", "torch device: auto (CUDA when present), cpu or cuda")
     threads: int = _param(1, "CPU threads of the VB update; 1 is fastest on small mini-batches")
+    e_step_dtype: str = _param("float64", "VB E-step precision: float64 repeats scikit-learn's "
+                                          "loop; float32 is ~1.3x faster on large mini-batches")
 
 
 @dataclass(frozen=True)
@@ -320,6 +322,8 @@ def validate(config: Config, source: str = "configuration") -> None:
     _require(0 <= v.prune_threshold < 1, source, "vb.prune_threshold must be in [0, 1)")
     _require(v.device in DEVICES, source, f"vb.device = {v.device!r}; use auto, cpu or cuda")
     _require(v.threads >= 1, source, f"vb.threads = {v.threads} must be >= 1")
+    _require(v.e_step_dtype in ("float64", "float32"), source,
+             f"vb.e_step_dtype = {v.e_step_dtype!r}; use float64 or float32")
     _require(0 < m.classification_threshold < 1, source,
              "models.classification_threshold must be in (0, 1)")
     _require(config.ingest.workers >= 0, source, "ingest.workers must be >= 0")

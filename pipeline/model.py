@@ -97,7 +97,8 @@ def vb_params(config: Config, date: dt.date, n_topics: int) -> VBParams:
                     batch_size=v.batch_size, gamma_tolerance=v.gamma_tolerance,
                     prune_threshold=v.prune_threshold,
                     topics_added_per_night=v.topics_added_per_night, n_topics=n_topics,
-                    seed=night_seed(config.warehouse.seed, date), device=v.device)
+                    seed=night_seed(config.warehouse.seed, date), device=v.device,
+                    e_step_dtype=v.e_step_dtype)
 
 
 @contextmanager

@@ -69,18 +69,21 @@ def cpu_params(**changes: object) -> VBParams:
 
 # -- correctness ----------------------------------------------------------------------------
 
-def test_recovers_known_topics(corpus: tuple[np.ndarray, sp.csr_matrix, sp.csr_matrix]) -> None:
+@pytest.mark.parametrize("e_step_dtype", ["float64", "float32"])
+def test_recovers_known_topics(corpus: tuple[np.ndarray, sp.csr_matrix, sp.csr_matrix],
+                               e_step_dtype: str) -> None:
     beta, train, _ = corpus
     model = OnlineLDA(cpu_params(alpha=0.3, eta=0.01, n_topics=K, batch_size=64,
-                                 total_docs=train.shape[0], seed=3))
+                                 total_docs=train.shape[0], seed=3, e_step_dtype=e_step_dtype))
     for _ in range(3):
         model.partial_fit(train, VOCAB)
     similarity, _ = matched_cosine(beta, model.topic_word())
     assert similarity >= 0.9
 
 
+@pytest.mark.parametrize("e_step_dtype", ["float64", "float32"])
 def test_perplexity_within_5_percent_of_sklearn(
-        corpus: tuple[np.ndarray, sp.csr_matrix, sp.csr_matrix]) -> None:
+        corpus: tuple[np.ndarray, sp.csr_matrix, sp.csr_matrix], e_step_dtype: str) -> None:
     """Held-out perplexity matches scikit-learn's online LDA on the same stream.
 
     Fair comparison: the same training documents in the same order, the same mini-batches
@@ -97,7 +100,7 @@ def test_perplexity_within_5_percent_of_sklearn(
     alpha, eta, batch = 0.3, 0.01, 64
     initial = np.random.default_rng(11).gamma(100.0, 0.01, (K, V))
     ours = OnlineLDA(cpu_params(alpha=alpha, eta=eta, n_topics=K, batch_size=batch,
-                                total_docs=train.shape[0], seed=11))
+                                total_docs=train.shape[0], seed=11, e_step_dtype=e_step_dtype))
     ours.seed_from_counts(initial - eta, VOCAB, n_docs=0)  # λ = counts + η = initial
     theirs = LatentDirichletAllocation(
         n_components=K, doc_topic_prior=alpha, topic_word_prior=eta, learning_method="online",
@@ -114,7 +117,9 @@ def test_perplexity_within_5_percent_of_sklearn(
         theirs.partial_fit(train)
     ours_perplexity = perplexity_of(ours.lambda_, test, alpha)
     theirs_perplexity = perplexity_of(theirs.components_, test, alpha)
-    assert ours.perplexity(test, VOCAB) == pytest.approx(ours_perplexity, rel=1e-9)
+    # Our own estimator runs our E-step's dtype; perplexity_of runs float64.
+    rel = 1e-9 if e_step_dtype == "float64" else 1e-4
+    assert ours.perplexity(test, VOCAB) == pytest.approx(ours_perplexity, rel=rel)
     assert abs(ours_perplexity - theirs_perplexity) <= 0.05 * theirs_perplexity
 
 
@@ -146,16 +151,17 @@ def test_blocking_of_documents_does_not_change_the_result(
     np.testing.assert_allclose(model.transform(test[:60], VOCAB), blocked, rtol=1e-12)
 
 
-def test_codeword_first_seen_on_day_3_goes_to_its_topic() -> None:
+@pytest.mark.parametrize("e_step_dtype", ["float64", "float32"])
+def test_codeword_first_seen_on_day_3_goes_to_its_topic(e_step_dtype: str) -> None:
     """A codeword absent on days 1-2 and drawn only from topic 2 on day 3 ends up in topic 2.
 
-    Its column starts at η = 0.01 in every topic, where exp(E[log β]) ≈ e^-100: float32 and a
-    1e-16 guard would lose it."""
+    Its column starts at η = 0.01 in every topic, where exp(E[log β]) ≈ e^-100: unshifted,
+    float32 and a 1e-16 guard would lose it."""
     rng = np.random.default_rng(5)
     beta = known_topics(4, 80, rng)
     vocab = np.arange(80, dtype=np.int64) + 10**12
     new_id, source = np.int64(-7), 2
-    model = OnlineLDA(cpu_params(batch_size=5, seed=1))
+    model = OnlineLDA(cpu_params(batch_size=5, seed=1, e_step_dtype=e_step_dtype))
     model.seed_from_counts(beta * 2000, vocab, n_docs=100)  # a Gibbs seed that knows the topics
     for _ in range(2):  # days 1-2: the old codebook only
         day, _ = sample_corpus(beta, 40, 60, 0.1, rng)
@@ -267,10 +273,13 @@ def test_nightly_update_and_prune_never_below_one_topic(
 
 # -- state ----------------------------------------------------------------------------------
 
+@pytest.mark.parametrize("e_step_dtype", ["float64", "float32"])
 def test_save_and_load_give_the_same_next_update(
-        tmp_path, corpus: tuple[np.ndarray, sp.csr_matrix, sp.csr_matrix]) -> None:
+        tmp_path, corpus: tuple[np.ndarray, sp.csr_matrix, sp.csr_matrix],
+        e_step_dtype: str) -> None:
     _, train, _ = corpus
-    model = OnlineLDA(cpu_params(alpha=0.3, n_topics=K, batch_size=7, seed=9))
+    model = OnlineLDA(cpu_params(alpha=0.3, n_topics=K, batch_size=7, seed=9,
+                                 e_step_dtype=e_step_dtype))
     model.partial_fit(train[:50], VOCAB)
     model.add_topics(1)
     path = tmp_path / "vb.npz"
@@ -308,6 +317,7 @@ def test_load_rejects_a_file_that_is_not_a_state(tmp_path) -> None:
     ("alpha", 0.0, "> 0"), ("eta", -1.0, "> 0"), ("kappa", 0.5, "(0.5, 1]"),
     ("kappa", 1.2, "(0.5, 1]"), ("tau0", -1.0, ">= 0"), ("batch_size", 0, ">= 1"),
     ("gamma_tolerance", 0.0, "> 0"), ("max_e_steps", 0, ">= 1"),
+    ("e_step_dtype", "float16", "one of"),
     ("prune_threshold", 1.0, "[0, 1)"), ("topics_added_per_night", -1, ">= 0"),
     ("n_topics", 0, ">= 1"), ("total_docs", 0, ">= 1"), ("seed", 1.5, ">= 0"),
     ("device", "tpu", "one of"),

@@ -81,9 +81,9 @@ def test_statistics_match_a_dense_reference(
     assert statistics.sum().item() == pytest.approx(dense.sum(), rel=1e-12)
 
 
-@pytest.mark.parametrize("elements", [1, 1 << 12, 1 << 40])
+@pytest.mark.parametrize("budget", [1, 1 << 15, 1 << 43])
 def test_working_set_size_does_not_change_the_result(
-        monkeypatch: pytest.MonkeyPatch, elements: int,
+        monkeypatch: pytest.MonkeyPatch, budget: int,
         batch: tuple[sp.csr_matrix, np.ndarray, np.ndarray]) -> None:
     """One document at a time, a few, or all at once: the same γ and the same model."""
     X, word_topic, gamma0 = batch
@@ -92,7 +92,7 @@ def test_working_set_size_does_not_change_the_result(
     before = fit_gamma(X, shifted_exp(torch.as_tensor(np.log(word_topic)), dim=0), 0.1,
                        torch.as_tensor(gamma0), 1e-3, 100)
     model = OnlineLDA(params).partial_fit(X, vocabulary)
-    monkeypatch.setitem(vb_layout.WORKING_ELEMENTS, "cpu", elements)
+    monkeypatch.setitem(vb_layout.WORKING_BYTES, "cpu", budget)
     after = fit_gamma(X, shifted_exp(torch.as_tensor(np.log(word_topic)), dim=0), 0.1,
                       torch.as_tensor(gamma0), 1e-3, 100)
     np.testing.assert_allclose(after.numpy(), before.numpy(), rtol=1e-12)
@@ -126,3 +126,23 @@ def test_active_columns_equal_column_indexing() -> None:
     np.testing.assert_array_equal(active, np.unique(X.indices))
     np.testing.assert_array_equal(X_active.toarray(), dense[:, active])
     assert X_active.has_sorted_indices
+
+
+@pytest.mark.parametrize("alpha", [0.1, 1e-3])
+def test_float32_e_step_agrees_with_float64(
+        batch: tuple[sp.csr_matrix, np.ndarray, np.ndarray], alpha: float) -> None:
+    """α = 1e-3 takes the shifted path with float32's floor. A document may stop an iteration
+    apart where its mean change is within rounding of the tolerance: γ then differs by less
+    than that change."""
+    X, word_topic, gamma0 = batch
+    results = {}
+    for dtype in (torch.float64, torch.float32):
+        statistics = torch.zeros(K, V, dtype=torch.float64)
+        gamma = fit_gamma(X, torch.as_tensor(word_topic, dtype=dtype), alpha,
+                          torch.as_tensor(gamma0), 1e-3, 100, statistics=statistics)
+        assert gamma.dtype == dtype and torch.isfinite(gamma).all()
+        results[dtype] = gamma.double().numpy(), statistics.numpy()
+    (gamma64, statistics64), (gamma32, statistics32) = results.values()
+    np.testing.assert_allclose(gamma32, gamma64, rtol=1e-4, atol=K * 1e-3)
+    np.testing.assert_allclose(statistics32, statistics64, rtol=1e-3, atol=1e-3)
+    assert statistics32.sum() == pytest.approx(X.sum(), rel=1e-6)
