@@ -196,21 +196,22 @@ class WorkingSet:
     """The documents of a block that iterate together, one per row, at most ``capacity``.
 
     Documents enter in block order (shortest first). The E-step runs `CHECK_EVERY` iterations
-    between looks at the host: each iteration writes its γ into ``history`` and its
-    Σ_k |Δγ_dk| (n, 1, 1) into a list that `check` reads. `check` finds, per running row, the
-    first of those iterations after which the document stopped (change under the limit, or
-    ``max_iterations`` done), records that γ into the block's fitted γ and freezes the row. A
-    frozen row goes on iterating, unread, until the next `rebuild`: that costs less than keeping
-    its γ fixed each iteration. When 1/`_REBUILD_EVERY` of the rows are frozen, `rebuild` makes
-    rows for the running documents and the next queued ones. A document in a row has done
-    ``t - start`` iterations. The rows hold the slots of the longest document in the working
-    set only, contiguously, so that the batched products need no copies; per-row tensors keep
-    a singleton middle dimension, the shape those products take and give.
+    between looks at the host, each writing its γ into ``history``. `check` finds, per running
+    row, the first of those iterations after which the document stopped (Σ_k |Δγ_dk| under
+    the limit, or ``max_iterations`` done), records that γ into the block's fitted γ and
+    freezes the row. A frozen row goes on iterating, unread, until the next `rebuild`: that
+    costs less than keeping its γ fixed each iteration. When 1/`_REBUILD_EVERY` of the rows are
+    frozen, `rebuild` makes rows for the running documents and the next queued ones. A
+    document in a row has done ``t - start`` iterations. The rows hold the slots of the longest
+    document in the working set only, in the layout of `gather_topic_slots`, so that the batched
+    products need no copies; per-row tensors keep a singleton middle dimension, the shape those
+    products take and give.
 
     Attributes the E-step reads: ``topic_slot`` (n, K, width) exp(E log β) per slot and its
     transpose ``slot_topic``; ``counts`` (n, 1, width); ``buffer`` (n, 1, width) scratch;
-    ``history`` (CHECK_EVERY, n, 1, K) the γ of the last iterations; ``gamma``, ``theta``
-    (n, 1, K) γ and exp(E log θ) (shifted by ``shift``, (n, 1, 1), or None: see `e_step`).
+    ``history`` (CHECK_EVERY + 1, n, 1, K) γ before and after each iteration since the last
+    look, and ``steps``, its slots 1 on; ``theta`` (n, 1, K) exp(E log θ) (shifted by
+    ``shift``, (n, 1, 1), or None: see `e_step`).
     """
 
     def __init__(self, block: TokenBlock, table: torch.Tensor, shift: torch.Tensor | None,
