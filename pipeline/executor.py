@@ -191,6 +191,13 @@ class SharedDask:
     def close(self) -> None:
         pass  # closed at exit
 
+    @classmethod
+    def close_all(cls) -> None:
+        """Close the shared clients now, not at exit (a test session ends before it exits)."""
+        for executor in cls._clients.values():
+            executor.close()
+        cls._clients.clear()
+
 
 def open_executor(spec: ExecutorSpec, tasks: int | None = None) -> ManagedExecutor:
     """The executor ``spec`` asks for; serial when there is one worker or at most one task."""

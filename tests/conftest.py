@@ -5,16 +5,26 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from pipeline.config import Config
+from pipeline.executor import SharedDask
 from pipeline.workspace import init_warehouse
 from warehouse.lake import Warehouse
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 SHARED = PROJECT_ROOT.parent / "shared"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def close_shared_dask() -> Iterator[None]:
+    """Shut the shared Dask clients down while pytest still captures output: at exit, their
+    shutdown logs to streams pytest has closed."""
+    yield
+    SharedDask.close_all()
 
 
 @pytest.fixture
