@@ -75,6 +75,7 @@ from models.vb_math import (
     _coo_tensors,
     active_columns,
     check_corpus,
+    columns_elog_beta,
     dirichlet_expectation,
     document_bound,
     learning_rate,
@@ -256,9 +257,7 @@ class OnlineLDA:
         if n_new:  # new codewords' columns start at the prior
             fresh = torch.full((lam.shape[0], n_new), p.eta, dtype=DTYPE, device=self.device)
             lam = torch.cat([lam, fresh], dim=1)
-        columns_t = torch.as_tensor(columns, device=self.device)
-        elog_beta = (torch.digamma(lam[:, columns_t])
-                     - torch.digamma(lam.sum(1, keepdim=True)))
+        elog_beta = columns_elog_beta(lam, columns, p.eta)
         gamma0 = torch.as_tensor(
             self._rng.gamma(_INIT_SHAPE, 1.0 / _INIT_SHAPE, (X.shape[0], lam.shape[0])),
             dtype=DTYPE, device=self.device)
@@ -272,7 +271,8 @@ class OnlineLDA:
         rho = learning_rate(self.n_updates_, p.tau0, p.kappa)
         corpus_size = p.total_docs if p.total_docs is not None else self.n_docs_seen_
         lam = lam.mul_(1.0 - rho).add_(rho * p.eta)  # λ is ours alone: update it in place
-        lam.index_add_(1, columns_t, sstats, alpha=rho * corpus_size / max(X.shape[0], 1))
+        lam.index_add_(1, torch.as_tensor(columns, device=self.device), sstats,
+                       alpha=rho * corpus_size / max(X.shape[0], 1))
         self._lambda = lam
         self._usage = self._usage + sstats.sum(1)
 
@@ -367,15 +367,9 @@ class OnlineLDA:
 
         A codeword the model has not seen is scored as a λ column at η (not added).
         """
-        lam = self._check_fitted()
         X_active, active = active_columns(X)
         columns = self._codebook.columns(vocabulary[active])
-        seen = torch.as_tensor(columns >= 0, device=self.device)
-        gathered = torch.full((lam.shape[0], active.shape[0]), self.params.eta, dtype=DTYPE,
-                              device=self.device)
-        gathered[:, seen] = lam[:, torch.as_tensor(columns[columns >= 0], device=self.device)]
-        elog_beta = torch.digamma(gathered) - torch.digamma(lam.sum(1, keepdim=True))
-        return X_active, elog_beta
+        return X_active, columns_elog_beta(self._check_fitted(), columns, self.params.eta)
 
     def _fit_gamma(self, X: Any, vocabulary: Any, whom: str
                    ) -> tuple[sp.csr_matrix, torch.Tensor, torch.Tensor]:
