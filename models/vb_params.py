@@ -63,9 +63,8 @@ class VBParams:
     e_step_dtype : {'float64', 'float32'}
         Of the E-step (γ, θ and the shifted exp(E[log β]) it multiplies). float64 repeats
         scikit-learn's per-document loop to ~1e-9; float32 runs about twice the documents per
-        operation, agrees to ~1e-5, and may stop a document an iteration apart from it (a
-        document of more than ~10^5 tokens, whose γ float32 cannot resolve to the tolerance,
-        runs to ``max_e_steps``). λ, E[log β] and the M-step are float64 either way.
+        operation, agrees to ~1e-5, and may stop a document an iteration apart from it. λ,
+        E[log β] and the M-step are float64 either way.
     """
 
     alpha: float = 0.005
