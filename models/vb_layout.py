@@ -38,7 +38,7 @@ BLOCK_ELEMENTS = {"cpu": 1 << 23, "cuda": 1 << 25}
 # twice the documents in float32 as in float64; on CUDA, enough to fill the device.
 WORKING_BYTES = {"cpu": 1 << 20, "cuda": 1 << 28}
 # Iterations between looks at which documents have stopped: each look costs a host transfer and
-# ~10 small operations; a document found stopped up to CHECK_EVERY - 1 iterations late costs
+# ~15 small operations; a document found stopped up to CHECK_EVERY - 1 iterations late costs
 # nothing but its row's share of those iterations.
 CHECK_EVERY = 8
 # A working set is rebuilt when 1/_REBUILD_EVERY of its documents have stopped: a rebuild costs
@@ -150,23 +150,25 @@ def _block(X: sp.csr_matrix, docs: np.ndarray, device: torch.device,
 
 def slot_table(word_topic: torch.Tensor) -> torch.Tensor:
     """exp(E log β) of a batch's codewords and, last, a row of ones for padding slots (their
-    normaliser stays positive; their count is 0): (n_words + 1, n_topics), stored as
-    `gather_topic_slots` reads it, row-major in float64, column-major in float32."""
-    ones = word_topic.new_ones(word_topic.shape[0], 1)
-    if word_topic.dtype == torch.float64:
-        return torch.cat([word_topic, ones], dim=1).T.contiguous()
-    return torch.cat([word_topic, ones], dim=1).T
+    normaliser stays positive; their count is 0): (n_words + 1, n_topics).
+
+    Its memory layout decides how `gather_topic_slots` lays out the working set, the one
+    torch's two products of an iteration read fastest for the dtype, measured on CPU. In
+    float64 either layout is as fast, and the table is row-major: gathering its rows is the
+    cheapest gather (~4x a transposing one). In float32 the slot-major layout makes the first
+    product ~3x slower, and the table is column-major: its columns are gathered topic-major.
+    """
+    table = torch.cat([word_topic, word_topic.new_ones(word_topic.shape[0], 1)], dim=1).T
+    return table.contiguous() if word_topic.dtype == torch.float64 else table
 
 
 def gather_topic_slots(table: torch.Tensor, cols: torch.Tensor, width: int,
                        out: torch.Tensor) -> torch.Tensor:
     """exp(E log β) at the first `width` slots of some documents: a view (n_docs, K, width).
 
-    The storage layout is the one torch's two products of an iteration read fastest for the
-    dtype, measured on CPU: in float64 either layout is as fast, and the table's rows are
-    gathered slot-major (the cheapest gather, ~4x a transposing one); in float32 the
-    slot-major layout makes the first product ~3x slower, and the table's columns are gathered
-    topic-major, K x (documents x width), whose strided view the products read at full speed.
+    Stored slot-major, (documents x width) x K, from a row-major table, and topic-major,
+    K x (documents x width), from a column-major one (see `slot_table`); the products read
+    either view without a copy.
 
     Parameters
     ----------
@@ -180,7 +182,7 @@ def gather_topic_slots(table: torch.Tensor, cols: torch.Tensor, width: int,
     n_docs, n_topics = cols.shape[0], table.shape[1]
     index = cols[:, :width].reshape(-1)
     storage = out[:n_docs * width * n_topics]
-    if table.dtype == torch.float64:
+    if table.is_contiguous():
         torch.index_select(table, 0, index, out=storage.view(-1, n_topics))
         return storage.view(n_docs, width, n_topics).transpose(1, 2)
     torch.index_select(table.T, 1, index, out=storage.view(n_topics, -1))
@@ -312,7 +314,7 @@ class WorkingSet:
         ratios = torch.zeros_like(counts)
         for first in range(0, cols.shape[0], self._capacity):
             last = min(first + self._capacity, cols.shape[0])
-            width = max(int(lengths[first:last].max(initial=1)), 1)
+            width = int(lengths[first:last].max(initial=1))
             slots = gather_topic_slots(self._table, cols[first:last], width, self._slots)
             norm = torch.bmm(theta[first:last].unsqueeze(1), slots)
             torch.div(counts[first:last, :width], norm.squeeze(1), out=ratios[first:last, :width])

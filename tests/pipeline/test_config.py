@@ -56,6 +56,7 @@ def test_bad_values_are_explained() -> None:
     assert "not a joint" in _error('[qsr]\ntpcc_origin = "nose"\n')
     assert "IANA" in _error('[warehouse]\ntime_zone = "Mars/Olympus"\n')
     assert "manual or learned" in _error('[objects]\nsource = "guessed"\n')
+    assert "use float64 or float32" in _error('[vb]\ne_step_dtype = "float16"\n')
 
 
 def test_integers_are_accepted_for_numbers() -> None:
