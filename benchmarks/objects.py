@@ -53,7 +53,7 @@ def main() -> None:
             logs = Path(tmp) / "logs"
             simulate(SimulationParams(out=logs, days=1, start_date=args.date, people_per_day=10))
         warehouse, _, _ = ingested_warehouse(Path(tmp) / "wh", logs, config)
-        clouds, _, skipped = registered_clouds(warehouse, args.date)
+        clouds, _, skipped = registered_clouds(warehouse, config, args.date)
     if not clouds:
         raise SystemExit(f"no usable sweeps on {args.date} ({len(skipped)} skipped)")
     params = segmentation_params(config, seed=0)

@@ -25,6 +25,7 @@ from ingest.decode import Decoders, NoDefinitionError
 from ingest.errors import DamagedSourceError, NotALogError
 from ingest.mcap_reader import McapReader
 from ingest.reader import Connection, LogReader, MessageBatch, Payloads
+from ingest.recordings import recording_key
 from ingest.roles import SKELETON_TYPES, Role, role_of
 from ingest.skeleton_decoder import decode_skeletons
 from ingest.sources import Source, SourceFormat, file_id_of
@@ -302,9 +303,17 @@ def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
             table = table.drop_columns(["_log_time_ns"])
         tables[name] = table.append_column("date", dates)
     tables.update(dated or {})
-    tables["raw_files"] = raw_files_row(result, options)
     result.tables = tables
+    tables["raw_files"] = raw_files_row(result, options)
     return result
+
+
+def _static_transforms(tf: pa.Table | None) -> int:
+    """How many /tf_static transforms a source logged: the transform stage reads the static
+    rows of a recording from the sources that have some, wherever they are partitioned."""
+    if tf is None:
+        return 0
+    return int(pc.sum(tf["is_static"].cast(pa.int64())).as_py() or 0)
 
 
 def raw_files_row(result: SourceResult, options: IngestOptions) -> pa.Table:
@@ -323,6 +332,8 @@ def raw_files_row(result: SourceResult, options: IngestOptions) -> pa.Table:
         "first_time": None if first is None else first // 1000,
         "last_time": None if result.last_time_ns is None else result.last_time_ns // 1000,
         "status": result.status, "error": result.error,
+        "recording": recording_key(result.source.path, result.source.path.is_dir()),
+        "static_transforms": _static_transforms(result.tables.get("tf")),
         "ingested_at": int(now.timestamp() * 1e6), "code_version": code_version(),
     }
     table = pa.Table.from_pylist([row], schema=TABLES["raw_files"].schema)

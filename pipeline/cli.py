@@ -110,8 +110,8 @@ def sql(state: CliState, query: str, fmt: str) -> None:
     from pipeline.workspace import open_warehouse
     from warehouse.catalog import query as run_query
 
-    warehouse, _ = open_warehouse(state.root)
-    click.echo(render(run_query(warehouse, query), fmt))
+    warehouse, config = open_warehouse(state.root)
+    click.echo(render(run_query(warehouse, query, config.warehouse.time_zone), fmt))
 
 
 @cli.command()

@@ -61,6 +61,8 @@ class ObservationsSection:
                                 "than this, seconds")
     camera_height_m: float = _param(1.66, "camera height above the robot base for sources "
                                     "without tf, metres")
+    tf_margin_s: float = _param(30.0, "transforms and robot states read beyond each edge of a "
+                                "day, from the neighbouring days, seconds")
 
 
 @dataclass(frozen=True)
@@ -311,6 +313,8 @@ def validate(config: Config, source: str = "configuration") -> None:
              f"objects.source = {config.objects.source!r}; use manual or learned")
     _validate_objects(config, source)
     _require(config.observations.gap_split_s > 0, source, "observations.gap_split_s must be > 0")
+    _require(config.observations.tf_margin_s >= 0, source,
+             f"observations.tf_margin_s = {config.observations.tf_margin_s} must be >= 0")
     _require(m.low_pass_min_docs >= 1, source, "models.low_pass_min_docs must be >= 1")
     for key in ("alpha", "beta"):
         _require(getattr(m, key) > 0, source, f"models.{key} must be > 0")

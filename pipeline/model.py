@@ -174,11 +174,11 @@ def _save(model: OnlineLDA, warehouse: Warehouse, date: dt.date) -> None:
     (target / STALE_FILE).unlink(missing_ok=True)
 
 
-def _mark_later_stale(warehouse: Warehouse, date: dt.date) -> list[dt.date]:
-    later = [d for d in snapshot_dates(warehouse) if d > date]
+def mark_snapshots_stale(warehouse: Warehouse, since: dt.date, reason: str) -> list[dt.date]:
+    """Mark every snapshot of ``since`` or later stale, saying why; return their dates."""
+    later = [d for d in snapshot_dates(warehouse) if d >= since]
     for day in later:
-        atomic_write_bytes(snapshot_dir(warehouse, day) / STALE_FILE,
-                           f"computed before night {date} was rerun\n".encode())
+        atomic_write_bytes(snapshot_dir(warehouse, day) / STALE_FILE, f"{reason}\n".encode())
     return later
 
 
@@ -261,7 +261,8 @@ def _run_model(run: StageRun, config: Config, date: dt.date) -> ModelSummary:
     run.input_fingerprint = fingerprint(run_id, corpus.doc_ids.tolist(),
                                         int(corpus.matrix.sum()), asdict(model.params))
     _save(model, warehouse, date)
-    summary.stale_marked = _mark_later_stale(warehouse, date)
+    summary.stale_marked = mark_snapshots_stale(warehouse, date + dt.timedelta(days=1),
+                                                f"computed before night {date} was rerun")
 
     vocabulary = model.vocabulary_
     topic_word = model.topic_word()

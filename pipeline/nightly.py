@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import datetime as dt
 import logging
+import zoneinfo
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -76,6 +77,28 @@ def _stages(config: Config, inbox: Path, executor: ExecutorSpec
 
 STAGES = ("ingest", "transform", "objects", "model", "activities", "report", "catalog")
 """Every stage a night can have, in order (``objects`` only with learned key objects)."""
+
+
+def night_date(interval_end: dt.datetime, time_zone: str) -> dt.date:
+    """The local date a scheduled run processes: the last local day (in ``time_zone``) that
+    had ended when the run's data interval ended.
+
+    A scheduler's interval need not follow the warehouse's zone: a run whose interval ends at
+    02:00 UTC is 21:00 of the previous day in New York, whose day has not ended, so it
+    processes the day before that. A day that has not ended is never processed.
+    """
+    if interval_end.tzinfo is None:
+        raise PipelineError(f"the end of the data interval {interval_end} has no time zone")
+    local = interval_end.astimezone(zoneinfo.ZoneInfo(time_zone))
+    return local.date() - dt.timedelta(days=1)
+
+
+def scheduled_night(warehouse_root: str | Path, interval_end: dt.datetime) -> dt.date:
+    """:func:`night_date` in the time zone of the warehouse at ``warehouse_root``."""
+    from pipeline.workspace import open_warehouse
+
+    _, config = open_warehouse(Path(warehouse_root))
+    return night_date(interval_end, config.warehouse.time_zone)
 
 
 def run_stage(warehouse_root: str | Path, stage: str, date: dt.date,

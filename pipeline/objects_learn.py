@@ -24,6 +24,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from pipeline.config import Config, evidence_params, segmentation_params
+from pipeline.day_inputs import day_buffers, place_day
 from pipeline.errors import PipelineError
 from pipeline.objects import read_key_object_file
 from pipeline.workspace import StageRun
@@ -36,8 +37,8 @@ from transforms.objects_evidence import (
     match_within,
     merged_candidates,
 )
-from transforms.observations import JOINT_INDEX, pivot_frames, split_observations
-from transforms.poses import MAP_FRAME, map_poses
+from transforms.observations import JOINT_INDEX
+from transforms.poses import MAP_FRAME
 from warehouse.lake import Warehouse
 from warehouse.ledger import fingerprint
 from warehouse.tables import TABLES
@@ -96,7 +97,7 @@ class LearnSummary:
     seconds: float = 0.0
 
 
-def registered_clouds(warehouse: Warehouse, date: dt.date
+def registered_clouds(warehouse: Warehouse, config: Config, date: dt.date
                       ) -> tuple[list[np.ndarray], list[str], list[str]]:
     """The sweeps of ``date`` in the map frame, each checked; a bad cloud is skipped.
 
@@ -120,10 +121,10 @@ def registered_clouds(warehouse: Warehouse, date: dt.date
     bounds = np.searchsorted(codes[order], np.arange(len(encoded.dictionary) + 1))
     where = {name: k for k, name in enumerate(encoded.dictionary.to_pylist())}
     xyz = np.stack([points[k].to_numpy() for k in "xyz"], axis=1)
-    from pipeline.transform import transform_buffers  # not at the top: transform imports us
     from transforms.objects import check_cloud  # Open3D loads only for the stage that uses it
 
-    buffers = transform_buffers(warehouse.read_partition("tf", date))
+    sources, buffers = day_buffers(warehouse, config, date,
+                                   set(headers["file_id"].to_pylist()))
     clouds, names, skipped = [], [], []
     for row in headers.select(["file_id", "cloud_id", "stamp_ns", "frame_id"]).to_pylist():
         name = f"{row['file_id']}/{row['cloud_id']}"
@@ -131,7 +132,8 @@ def registered_clouds(warehouse: Warehouse, date: dt.date
         own = xyz[order[bounds[k]:bounds[k + 1]]] if k is not None else np.zeros((0, 3))
         try:
             finite = check_cloud(own, name)
-            buffer = buffers.get(row["file_id"])
+            source = sources.get(row["file_id"])
+            buffer = buffers.get(source.recording if source else row["file_id"])
             if buffer is None:
                 raise TransformError(f"point cloud {name!r}: its source has no tf; it is skipped")
             rigid = buffer.lookup(MAP_FRAME, row["frame_id"], np.array([row["stamp_ns"]]))
@@ -159,14 +161,8 @@ def _hands_from_bronze(warehouse: Warehouse, config: Config, date: dt.date
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Map-frame hands computed as the transform stage does, for a date not transformed yet
     (the learned map of the first night is needed before that night's transform)."""
-    from pipeline.transform import robot_tracks, transform_buffers
-
-    frames = pivot_frames(warehouse.read_partition("skeleton_joints", date))
-    spans = split_observations(frames, int(config.observations.gap_split_s * 1e9))
-    placed = map_poses(frames, spans, transform_buffers(warehouse.read_partition("tf", date)),
-                       robot_tracks(warehouse.read_partition("robot_poses", date),
-                               warehouse.read_partition("joint_states", date)),
-                       config.observations.camera_height_m)
+    day = place_day(warehouse, config, date)
+    frames, spans, placed = day.frames, day.spans, day.placed
     obs = np.repeat(np.arange(len(spans)), spans.stop - spans.start)
     tracks, stamps, xyz = [], [], []
     for h, joint in enumerate(HANDS):
@@ -288,7 +284,7 @@ def learn_objects(run: StageRun, config: Config, date: dt.date) -> LearnSummary:
     started = time.perf_counter()
     seg_params = segmentation_params(config, seed=_ransac_seed(config, date))
     ev_params = evidence_params(config)
-    clouds, names, summary.skipped_clouds = registered_clouds(warehouse, date)
+    clouds, names, summary.skipped_clouds = registered_clouds(warehouse, config, date)
     summary.clouds = len(clouds)
     prev_date, previous = _previous_candidates(warehouse, date)
     if not clouds:

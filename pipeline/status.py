@@ -7,6 +7,7 @@ import fcntl
 import os
 from dataclasses import dataclass
 
+from pipeline.late_data import stale_dates
 from warehouse.lake import PartitionInfo, Warehouse, parse_partition_name
 from warehouse.ledger import RunLedger
 from warehouse.lock import LockHolder, read_holder
@@ -53,6 +54,8 @@ class WarehouseStatus:
     runs: tuple[RunStatus, ...]
     snapshots: tuple[SnapshotStatus, ...]
     lock_holder: LockHolder | None
+    late: tuple[dt.date, ...] = ()
+    """Dates that received data after they were processed (:mod:`pipeline.late_data`)."""
 
     @property
     def empty(self) -> bool:
@@ -111,7 +114,8 @@ def warehouse_status(warehouse: Warehouse, last_runs: int = 10) -> WarehouseStat
         runs.append(RunStatus(row["run_id"], row["stage"], row["partition_date"], status,
                               started, seconds, row["error"]))
     holder = read_holder(warehouse.lock_path) if held else None
-    return WarehouseStatus(str(warehouse.root), tables, tuple(runs), _snapshots(warehouse), holder)
+    return WarehouseStatus(str(warehouse.root), tables, tuple(runs), _snapshots(warehouse), holder,
+                           tuple(stale_dates(warehouse)))
 
 
 def status_lines(status: WarehouseStatus, partitions: bool = False) -> list[str]:
@@ -162,4 +166,10 @@ def status_lines(status: WarehouseStatus, partitions: bool = False) -> list[str]
                              f"{snap.stale[0]} --end {snap.stale[-1]}`")
     else:
         lines.append("model snapshots: none yet")
+    if status.late:
+        end = max([status.late[-1]] + [s.dates[-1] for s in status.snapshots if s.dates])
+        lines.append("")
+        lines.append(f"late data: {', '.join(map(str, status.late))} received data after "
+                     f"they were processed; run `awh backfill --start {status.late[0]} --end "
+                     f"{end}`")
     return lines

@@ -2,9 +2,11 @@
 intervals, interval edges, codeword counts and the codebook (DESIGN §7, §8).
 
 Everything written is a whole partition of date D, replaced atomically, and computed from D's
-bronze partitions, the key objects, the annotations and the configuration alone, so a rerun of
-D writes identical bytes. The codebook is append-only: D's partition holds the codewords first
-seen on D, i.e. those of D's documents that no earlier partition holds.
+skeletons, the transforms and robot states D needs wherever they were logged (a recording's
+static transforms, its neighbours' edges: :mod:`pipeline.day_inputs`), the key objects, the
+annotations and the configuration alone, so a rerun of D writes identical bytes. The codebook
+is append-only: D's partition holds the codewords first seen on D, i.e. those of D's documents
+that no earlier partition holds.
 """
 
 from __future__ import annotations
@@ -15,20 +17,20 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 
 from pipeline.config import Config, graph_path_params, qsr_params
+from pipeline.day_inputs import place_day
 from pipeline.executor import ExecutorSpec, open_executor
+from pipeline.late_data import clear_stale
 from pipeline.objects import key_objects_for
 from pipeline.progress import StageProgress
 from pipeline.workspace import StageRun
 from transforms.codewords import DocumentCodewords, GraphPathParams
 from transforms.documents import Annotation, Document, observation_documents
 from transforms.encoding import IntervalTable, encode_document
-from transforms.observations import Frames, ObservationSpans, pivot_frames, split_observations
+from transforms.observations import Frames, ObservationSpans
 from transforms.params import QSRParams
-from transforms.poses import MapPoses, RobotTrack, map_poses, waypoint_name
-from transforms.tf_buffer import TransformBuffer
+from transforms.poses import MapPoses, waypoint_name
 from warehouse.lake import Warehouse
 from warehouse.ledger import fingerprint
 from warehouse.tables import JOINT_NAMES, TABLES
@@ -46,37 +48,6 @@ class TransformSummary:
     codewords: int = 0
     new_codewords: int = 0
     seconds: float = 0.0
-
-
-def transform_buffers(tf: pa.Table) -> dict[str, TransformBuffer]:
-    """One transform buffer per source file, from rows of the ``tf`` table."""
-    buffers = {}
-    for file_id in pc.unique(tf["file_id"]).to_pylist():
-        rows = tf.filter(pc.equal(tf["file_id"], file_id))
-        columns = {name: rows[name].to_numpy(zero_copy_only=False) for name in rows.column_names}
-        buffers[file_id] = TransformBuffer(
-            columns["parent"], columns["child"], columns["stamp_ns"],
-            np.stack([columns[k] for k in ("tx", "ty", "tz")], axis=1),
-            np.stack([columns[k] for k in ("qx", "qy", "qz", "qw")], axis=1),
-            columns["is_static"])
-    return buffers
-
-
-def robot_tracks(poses: pa.Table, states: pa.Table) -> dict[str, RobotTrack]:
-    """Robot pose and pan-tilt per source file, for sources without tf."""
-    robots = {}
-    for file_id in pc.unique(poses["file_id"]).to_pylist():
-        p = poses.filter(pc.equal(poses["file_id"], file_id)).sort_by("stamp_ns")
-        s = states.filter(pc.equal(states["file_id"], file_id)).sort_by("stamp_ns")
-        pan = s.filter(pc.equal(s["name"], "ptu_pan"))
-        tilt = s.filter(pc.equal(s["name"], "ptu_tilt"))
-        if pan.num_rows != tilt.num_rows or not pan.num_rows:
-            continue
-        robots[file_id] = RobotTrack(
-            p["stamp_ns"].to_numpy(), np.stack([p[k].to_numpy() for k in "xyz"], axis=1),
-            np.stack([p[k].to_numpy() for k in ("qx", "qy", "qz", "qw")], axis=1),
-            pan["stamp_ns"].to_numpy(), pan["position"].to_numpy(), tilt["position"].to_numpy())
-    return robots
 
 
 def _annotations(warehouse: Warehouse) -> list[Annotation]:
@@ -200,20 +171,13 @@ def run_transform(run: StageRun, config: Config, date: dt.date,
     qsr, paths = qsr_params(config), graph_path_params(config)
     objects = {o.name: np.array([o.x, o.y, o.z])
                for o in key_objects_for(warehouse, config.objects.source, date)}
-    joints = warehouse.read_partition("skeleton_joints", date)
-    frames = pivot_frames(joints)
-    spans = split_observations(frames, int(config.observations.gap_split_s * 1e9))
-    placed = map_poses(frames, spans, transform_buffers(warehouse.read_partition("tf", date)),
-                       robot_tracks(warehouse.read_partition("robot_poses", date),
-                               warehouse.read_partition("joint_states", date)),
-                       config.observations.camera_height_m)
+    day = place_day(warehouse, config, date)
+    frames, spans, placed = day.frames, day.spans, day.placed
     ok = np.array([e is None for e in placed.error], bool)
     annotations = _annotations(warehouse)
     run.input_fingerprint = fingerprint(
-        [str(p) for day in [date] for t in ("skeleton_joints", "tf", "robot_poses",
-                                            "joint_states")
-         for p in warehouse.partition_files(t, day)],
-        sorted(objects), [a.annotation_id for a in annotations], qsr, paths)
+        sorted(str(p) for p in day.reads), sorted(objects),
+        [a.annotation_id for a in annotations], qsr, paths)
 
     tasks = []
     for k in np.flatnonzero(ok):
@@ -272,6 +236,7 @@ def run_transform(run: StageRun, config: Config, date: dt.date,
     for name, table in outputs.items():
         warehouse.write_partition(name, date, table)
         run.wrote(name, table.num_rows)
+    clear_stale(warehouse, date)
     summary.observations = len(spans)
     summary.failed_observations = int((~ok).sum())
     summary.codewords = len(codebook)

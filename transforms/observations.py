@@ -4,10 +4,18 @@ The ``skeleton_joints`` table is long (one row per joint per message). The encod
 observation, arrays of shape (T, 15, 3). :func:`pivot_frames` turns the long rows into frames
 with one sort, and :func:`split_observations` cuts each tracked uuid into observations where
 the gap between frames exceeds the configured time. Missing joints are NaN, never zeros.
+
+A track is one uuid within one *recording*: the files a recorder split a recording into are
+read as one, so an observation runs on across a split. A track that crosses local midnight is
+cut there: the date partitions hold the frames of their own day, and each day's part is an
+observation of its own, with an ``obs_id`` that names the date (no frame is lost or counted
+twice, and a day can be recomputed without its neighbours).
 """
 
 from __future__ import annotations
 
+import datetime as dt
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,11 +30,11 @@ JOINT_INDEX = {name: k for k, name in enumerate(JOINT_NAMES)}
 
 @dataclass(frozen=True)
 class Frames:
-    """Skeleton messages as frames, sorted by (file, uuid, stamp).
+    """Skeleton messages as frames, sorted by (recording, uuid, stamp).
 
     Attributes
     ----------
-    file_id, uuid, frame_id : ndarray of object (str), shape (F,)
+    file_id, recording, uuid, frame_id : ndarray of object (str), shape (F,)
     log_time_ns, stamp_ns : ndarray of int64, shape (F,)
     camera : ndarray of float64, shape (F, 15, 3)
         Joints in the camera's optical frame, metres; NaN where missing. Joint order is
@@ -36,6 +44,7 @@ class Frames:
     """
 
     file_id: NDArray[np.object_]
+    recording: NDArray[np.object_]
     uuid: NDArray[np.object_]
     frame_id: NDArray[np.object_]
     log_time_ns: NDArray[np.int64]
@@ -48,8 +57,8 @@ class Frames:
 
     def take(self, index: NDArray[np.int64]) -> Frames:
         return Frames(*(getattr(self, name)[index] for name in
-                        ("file_id", "uuid", "frame_id", "log_time_ns", "stamp_ns", "camera",
-                         "confidence")))
+                        ("file_id", "recording", "uuid", "frame_id", "log_time_ns",
+                         "stamp_ns", "camera", "confidence")))
 
 
 def _encoded(column: pa.ChunkedArray) -> tuple[NDArray[np.object_], NDArray[np.int64]]:
@@ -66,7 +75,7 @@ def _floats(column: pa.ChunkedArray) -> NDArray[np.float64]:
     return pc.fill_null(column, np.nan).to_numpy().astype(np.float64, copy=False)
 
 
-def pivot_frames(joints: pa.Table) -> Frames:
+def pivot_frames(joints: pa.Table, recordings: Mapping[str, str] | None = None) -> Frames:
     """One frame per skeleton message from long ``skeleton_joints`` rows.
 
     Parameters
@@ -75,6 +84,13 @@ def pivot_frames(joints: pa.Table) -> Frames:
         Columns ``file_id, uuid, frame_id, log_time_ns, stamp_ns, joint, x, y, z, confidence``
         (the ``skeleton_joints`` schema). A message is one (file, uuid, log time). Joints that
         are not among the 15 known names are ignored; NULL coordinates become NaN.
+    recordings : mapping of file_id to recording, optional
+        The recording each source belongs to; a source not in it (or every source, without
+        it) is a recording of its own.
+
+    The same message found in two sources (a piece copied twice, two dumps that overlap: the
+    same uuid at the same stamp) is kept once, from the first source in (recording, file_id)
+    order.
     """
     file_values, file_code = _encoded(joints["file_id"])
     uuid_values, uuid_code = _encoded(joints["uuid"])
@@ -98,8 +114,11 @@ def pivot_frames(joints: pa.Table) -> Frames:
     coordinates = np.stack([_floats(joints[c]) for c in "xyz"], axis=1)
     camera[frames, slots] = coordinates[rows]
     conf[frames, slots] = _floats(joints["confidence"])[rows]
+    file_ids = file_values[file_code[first_rows]]
+    recording_values = np.array([(recordings or {}).get(f, f) for f in file_values], object)
     frames_out = Frames(
-        file_id=file_values[file_code[first_rows]],
+        file_id=file_ids,
+        recording=recording_values[file_code[first_rows]],
         uuid=uuid_values[uuid_code[first_rows]],
         frame_id=frame_values[frame_code[first_rows]],
         log_time_ns=log_time[first_rows],
@@ -107,9 +126,26 @@ def pivot_frames(joints: pa.Table) -> Frames:
         camera=camera,
         confidence=conf,
     )
-    # Within one (file, uuid) the frames go by header stamp, which is when they were seen.
-    resort = np.lexsort((frames_out.stamp_ns, uuid_code[first_rows], file_code[first_rows]))
-    return frames_out.take(resort)
+    # Within one (recording, uuid) the frames go by header stamp, which is when they were seen.
+    _, recording_code = np.unique(recording_values, return_inverse=True)
+    recording_code = recording_code[file_code[first_rows]]
+    _, file_rank = np.unique(file_values, return_inverse=True)
+    file_rank = file_rank[file_code[first_rows]]
+    uuid_rank = np.argsort(np.argsort(uuid_values.astype(str), kind="stable"))[
+        uuid_code[first_rows]]
+    order = np.lexsort((file_rank, frames_out.stamp_ns, uuid_rank, recording_code))
+    frames_out = frames_out.take(order)
+    return frames_out.take(_first_of_each_message(frames_out, uuid_rank[order]))
+
+
+def _first_of_each_message(frames: Frames, uuid_rank: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Indices of ``frames`` without repeats of a (uuid, stamp) already seen, in order."""
+    order = np.lexsort((np.arange(len(frames)), frames.stamp_ns, uuid_rank))
+    repeat = np.zeros(len(order), bool)
+    if len(order) > 1:
+        repeat[1:] = (uuid_rank[order][1:] == uuid_rank[order][:-1]) & (
+            frames.stamp_ns[order][1:] == frames.stamp_ns[order][:-1])
+    return np.sort(order[~repeat])
 
 
 @dataclass(frozen=True)
@@ -121,7 +157,10 @@ class ObservationSpans:
     start, stop : ndarray of int64, shape (n_obs,)
         Half-open ``[start, stop)`` frame ranges.
     obs_id : ndarray of object (str), shape (n_obs,)
-        ``<file_id>-<uuid>-<k>``: the k-th observation of that uuid in that source.
+        ``<uuid>-<YYYYMMDD>-<k>``: the k-th observation of that uuid on that local date, in
+        order of (recording, start). It names no source, so the same deployment gives the same
+        ids however its recorder split the files, and it is unique in the warehouse as long as
+        the tracker's uuids are (the STRANDS tracker draws a UUID per track).
     """
 
     start: NDArray[np.int64]
@@ -132,25 +171,28 @@ class ObservationSpans:
         return len(self.start)
 
 
-def split_observations(frames: Frames, gap_ns: int) -> ObservationSpans:
-    """Cut each (file, uuid) into observations where frames are more than ``gap_ns`` apart."""
+def split_observations(frames: Frames, gap_ns: int, date: dt.date) -> ObservationSpans:
+    """Cut each (recording, uuid) of ``date``'s frames into observations where frames are more
+    than ``gap_ns`` apart."""
     n = len(frames)
     if n == 0:
         return ObservationSpans(np.zeros(0, np.int64), np.zeros(0, np.int64),
                                 np.zeros(0, object))
     same_track = np.ones(n, bool)
     same_track[0] = False
-    same_track[1:] = (frames.file_id[1:] == frames.file_id[:-1]) & (
+    same_track[1:] = (frames.recording[1:] == frames.recording[:-1]) & (
         frames.uuid[1:] == frames.uuid[:-1])
     gap = np.zeros(n, bool)
     gap[1:] = np.diff(frames.stamp_ns) > gap_ns
     starts = np.flatnonzero(~same_track | gap)
     stops = np.append(starts[1:], n)
-    track_start = np.maximum.accumulate(np.where(~same_track, np.arange(n), 0))
-    # k counts the observations of one track: starts since the track began.
-    k = np.zeros(len(starts), np.int64)
-    for i in range(1, len(starts)):  # a loop over observations, not frames
-        k[i] = k[i - 1] + 1 if track_start[starts[i]] == track_start[starts[i - 1]] else 0
-    obs_id = np.array([f"{frames.file_id[s][:8]}-{frames.uuid[s]}-{j}"
-                       for s, j in zip(starts, k, strict=True)], dtype=object)
+    day = date.strftime("%Y%m%d")
+    seen: dict[str, int] = {}
+    ids = []
+    for s in starts:  # a loop over observations, not frames
+        uuid = frames.uuid[s]
+        k = seen.get(uuid, 0)
+        seen[uuid] = k + 1
+        ids.append(f"{uuid}-{day}-{k}")
+    obs_id = np.array(ids, dtype=object)
     return ObservationSpans(starts.astype(np.int64), stops.astype(np.int64), obs_id)

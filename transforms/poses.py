@@ -82,10 +82,10 @@ def map_poses(frames: Frames, spans: ObservationSpans, buffers: dict[str, Transf
     ----------
     frames : Frames
     spans : ObservationSpans
-    buffers : dict of file_id -> TransformBuffer
-        Sources with tf; an observation's camera frame must connect to ``map``.
-    robots : dict of file_id -> RobotTrack
-        Sources without tf (or whose camera frame is not in their tf tree).
+    buffers : dict of recording -> TransformBuffer
+        Recordings with tf; an observation's camera frame must connect to ``map``.
+    robots : dict of recording -> RobotTrack
+        Recordings without tf (or whose camera frame is not in their tf tree).
     camera_height_m : float
         For the robot-pose formula.
     """
@@ -93,23 +93,24 @@ def map_poses(frames: Frames, spans: ObservationSpans, buffers: dict[str, Transf
     errors: list[str | None] = []
     robot_xy = np.full((len(spans), 2), np.nan)
     for k, (start, stop) in enumerate(zip(spans.start, spans.stop, strict=True)):
-        file_id, frame_id = frames.file_id[start], frames.frame_id[start]
+        recording, frame_id = frames.recording[start], frames.frame_id[start]
         stamps = frames.stamp_ns[start:stop]
         camera = frames.camera[start:stop]
         try:
-            buffer = buffers.get(file_id)
+            buffer = buffers.get(recording)
             if buffer is not None and frame_id in buffer.frames() and MAP_FRAME in buffer.frames():
                 rigid = buffer.lookup(MAP_FRAME, frame_id, stamps)
                 xyz[start:stop] = rigid.apply(camera)
                 robot_xy[k] = rigid.translation[0, :2]
-            elif file_id in robots:
-                xyz[start:stop] = robots[file_id].camera_to_map(stamps, camera, camera_height_m)
-                origin = robots[file_id].camera_to_map(stamps[:1], np.zeros((1, 1, 3)),
+            elif recording in robots:
+                xyz[start:stop] = robots[recording].camera_to_map(stamps, camera,
+                                                                  camera_height_m)
+                origin = robots[recording].camera_to_map(stamps[:1], np.zeros((1, 1, 3)),
                                                        camera_height_m)
                 robot_xy[k] = origin[0, 0, :2]
             else:
                 raise TransformError(f"no tf from {frame_id!r} to {MAP_FRAME!r} and no robot "
-                                     "pose in the source")
+                                     "pose in the recording")
             errors.append(None)
         except TransformError as err:
             errors.append(str(err))

@@ -159,8 +159,13 @@ def check_read_only(sql: str) -> None:
             raise WriteRefusedError(statement.type.name)
 
 
-def query(warehouse: Warehouse, sql: str) -> pa.Table:
+def query(warehouse: Warehouse, sql: str, time_zone: str = "UTC") -> pa.Table:
     """Run read-only SQL against the catalog; the result of the last statement as Arrow.
+
+    The session's ``TimeZone`` is ``time_zone`` (the warehouse's, for a person's query): the
+    ``TIMESTAMP WITH TIME ZONE`` columns (``start_time``, ...) then print as local times with
+    their offset, and ``hour(start_time)`` or ``start_time::DATE`` are the local hour and date,
+    as the date partitions are. DuckDB's ICU support is built in; nothing is loaded.
 
     Raises :class:`WriteRefusedError` for a statement that would write and
     :class:`QueryError` (one line) for anything DuckDB rejects.
@@ -169,6 +174,7 @@ def query(warehouse: Warehouse, sql: str) -> pa.Table:
     path = ensure_catalog(warehouse)
     con = duckdb.connect(str(path), read_only=True, config=_OFFLINE)
     try:
+        con.execute(f"SET TimeZone = {_quote(time_zone)}")
         statements = duckdb.extract_statements(sql)
         for statement in statements[:-1]:
             con.execute(statement.query)

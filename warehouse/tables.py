@@ -127,6 +127,8 @@ _SPECS: tuple[TableSpec, ...] = (
             ("last_time", TIMESTAMP),
             ("status", pa.string()),  # ok | partial | failed
             ("error", pa.string()),
+            ("recording", pa.string()),  # <folder>/<name>: the split files of one recording
+            ("static_transforms", pa.int64()),  # /tf_static transforms it logged
             ("ingested_at", TIMESTAMP),
             ("code_version", pa.string()),
         ),

@@ -116,7 +116,7 @@ def test_a_day_without_sweeps_keeps_the_previous_map(learned) -> None:
 
 def test_an_empty_or_degenerate_cloud_is_skipped_alone(learned) -> None:
     wh, _ = learned
-    good, _, skipped = registered_clouds(wh, DAY)
+    good, _, skipped = registered_clouds(wh, Config(), DAY)
     assert len(good) == 16 and not skipped
     header = wh.read_partition("point_clouds", DAY).slice(0, 1).to_pylist()[0]
     bad_file = "0" * 16
@@ -128,7 +128,7 @@ def test_an_empty_or_degenerate_cloud_is_skipped_alone(learned) -> None:
         "file_id": [bad_file] * 50, "cloud_id": ["line"] * 50, "x": line,
         "y": np.zeros(50, np.float32), "z": np.zeros(50, np.float32),
         "rgb": np.zeros(50, np.uint32)}))
-    clouds, _, skipped = registered_clouds(wh, DAY)
+    clouds, _, skipped = registered_clouds(wh, Config(), DAY)
     assert len(clouds) == 16 and len(skipped) == 2
     assert any("empty" in s and "fewer than" in s for s in skipped)
     assert any("line" in s and "degenerate" in s for s in skipped)

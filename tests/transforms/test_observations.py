@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import datetime as dt
+
 import numpy as np
 import pyarrow as pa
 
@@ -38,9 +40,10 @@ def test_pivot_and_split() -> None:
     assert frames.camera.shape == (5, 15, 3)
     np.testing.assert_allclose(frames.camera[2, JOINT_NAMES.index("neck")], [2.01, 1, 2])
     assert np.isnan(frames.camera[1, JOINT_NAMES.index("left_hand")]).all()
-    spans = split_observations(frames, gap_ns=2 * s)
+    spans = split_observations(frames, gap_ns=2 * s, date=dt.date(2026, 12, 7))
     assert list(zip(spans.start, spans.stop, strict=True)) == [(0, 2), (2, 3), (3, 4), (4, 5)]
-    assert list(spans.obs_id) == ["f1-u1-0", "f1-u1-1", "f1-u2-0", "f2-u1-0"]
+    assert list(spans.obs_id) == ["u1-20261207-0", "u1-20261207-1", "u2-20261207-0",
+                                  "u1-20261207-2"]
 
 
 def test_documents_from_annotations() -> None:

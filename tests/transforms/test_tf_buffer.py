@@ -79,12 +79,13 @@ def test_observation_outside_the_buffer_fails_with_the_reason(buffer) -> None:
 
     n = 4
     frames = Frames(
-        file_id=np.array(["f"] * n, object), uuid=np.array(["u"] * n, object),
+        file_id=np.array(["f"] * n, object), recording=np.array(["r"] * n, object),
+        uuid=np.array(["u"] * n, object),
         frame_id=np.array(["camera"] * n, object), log_time_ns=np.arange(n, dtype=np.int64),
         stamp_ns=np.array([2, 4, 9, 12], np.int64), camera=np.zeros((n, 15, 3)),
         confidence=np.ones((n, 15), np.float32))
     spans = ObservationSpans(np.array([0, 2]), np.array([2, 4]), np.array(["a", "b"], object))
-    placed = map_poses(frames, spans, {"f": buffer}, {}, 1.66)
+    placed = map_poses(frames, spans, {"r": buffer}, {}, 1.66)
     assert placed.error[0] is None
     assert "not at 12 ns" in placed.error[1]
     assert np.isfinite(placed.xyz[:2]).all() and np.isnan(placed.xyz[2:]).all()
