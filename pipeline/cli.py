@@ -172,15 +172,31 @@ def ingest(state: CliState, paths: tuple[Path, ...], force: bool, workers: int,
 @click.option("--robots", type=click.IntRange(min=1), default=1, show_default=True)
 @click.option("--people-per-day", type=click.IntRange(min=1), default=None,
               help="Visitors per day (default: the paper's deployment).")
+@click.option("--time-zone", metavar="ZONE", default="UTC", show_default=True,
+              help="IANA time zone of the deployment (schedules and dates are local).")
+@click.option("--layout", type=click.Choice(["daily", "deployment"]), default="daily",
+              show_default=True,
+              help="One file per robot and day, or split recordings as a deployed recorder "
+                   "writes them.")
+@click.option("--split-minutes", type=click.FloatRange(min=0), default=10.0, show_default=True,
+              help="Deployment: start a new file after this much log time (0: never).")
+@click.option("--split-mb", type=click.FloatRange(min=0), default=0.0,
+              help="Deployment: start a new file before this many MB of messages (0: never).")
+@click.option("--around-the-clock", is_flag=True,
+              help="Deployment: one recording for the whole run, active through the night.")
 def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
-             people_per_day: int | None) -> None:
+             people_per_day: int | None, **deployment: object) -> None:
     """Simulate robots watching a kitchen; write real robot logs with ground truth."""
     from simulate.api import DEFAULT_PEOPLE_PER_DAY, SimulationParams
     from simulate.api import simulate as run_simulation
 
+    # 0 on the command line is "no limit", None in SimulationParams.
+    for key in ("split_minutes", "split_mb"):
+        deployment[key] = deployment[key] or None
     params = SimulationParams(out=out, days=days, start_date=start_date, seed=seed, format=fmt,
                               robots=robots,
-                              people_per_day=people_per_day or DEFAULT_PEOPLE_PER_DAY)
+                              people_per_day=people_per_day or DEFAULT_PEOPLE_PER_DAY,
+                              **deployment)  # type: ignore[arg-type]
     summary = run_simulation(params)
     click.echo(f"simulated {summary.days} days x {summary.robots} robot(s) into {out}")
     click.echo(f"  people observed     {summary.people_observed} (of {summary.people_visited} "

@@ -1,20 +1,32 @@
 """The simulator's entry point: ``simulate(SimulationParams(...)) -> SimulationSummary``.
 
-Output layout under ``params.out``::
+Output layout under ``params.out``, ``--layout daily`` (the default)::
 
     <out>/<robot>/<YYYY-MM-DD>/<robot>_<YYYY-MM-DD>.mcap     --format mcap (default)
     <out>/<robot>/<YYYY-MM-DD>/<robot>_<YYYY-MM-DD>/          --format rosbag2 (metadata.yaml, .db3)
     <out>/<robot>/<YYYY-MM-DD>/<robot>_<YYYY-MM-DD>.bag       --format rosbag1
     <out>/<robot>/<YYYY-MM-DD>/<YYYY-MM-DD>_<HH:MM:SS>_<uuid>/   --format leeds (DESIGN §5)
-    <out>/ground_truth/annotations.csv, observations.csv, key_objects.yaml, summary.json
 
-Robots are named ``robot_1`` ... ``robot_N``. The same parameters give the same bytes.
+``--layout deployment`` writes split recordings named after their local start time
+(:mod:`simulate.layouts`)::
+
+    <out>/<robot>/<robot>_<YYYY-MM-DD-HH-MM-SS>_<i>.mcap | .bag
+    <out>/<robot>/<robot>_<YYYY-MM-DD-HH-MM-SS>/metadata.yaml, ..._<i>.db3      --format rosbag2
+
+and in both layouts::
+
+    <out>/ground_truth/annotations.csv, observations.csv, recordings.csv, frames.parquet,
+                       key_objects.yaml, summary.json
+
+Robots are named ``robot_1`` ... ``robot_N``. Dates and times of day are local to
+``params.time_zone`` (:mod:`simulate.clock`). The same parameters give the same bytes.
 """
 
 from __future__ import annotations
 
 import datetime as dt
 import logging
+import math
 from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -22,10 +34,15 @@ from pathlib import Path
 import numpy as np
 
 from simulate.activities import LABELS
+from simulate.clock import day_seconds, zone
 from simulate.day import DayResult, simulate_day
 from simulate.errors import OutputExistsError, SimulationParamsError
+from simulate.layouts import DailyLayout, DeploymentLayout
+from simulate.recorder import SplitRule
+from simulate.schedule import DAILY, deployment_span
 from simulate.world import default_world
 from simulate.writers import WRITERS
+from simulate.writers.frames import FramesWriter
 from simulate.writers.ground_truth import GroundTruthWriter
 
 logger = logging.getLogger(__name__)
@@ -33,6 +50,20 @@ logger = logging.getLogger(__name__)
 #: Visitors per day of the default deployment (about 41 of them observed, as in the paper).
 DEFAULT_PEOPLE_PER_DAY = 95
 FORMATS = tuple(WRITERS)
+LAYOUTS = ("daily", "deployment")
+
+
+def _positive_or_none(value: float | None) -> bool:
+    return value is None or (isinstance(value, int | float) and math.isfinite(value)
+                             and value > 0)
+
+
+def _known_zone(name: str) -> bool:
+    try:
+        zone(name)
+    except (ValueError, TypeError):
+        return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -46,7 +77,7 @@ class SimulationParams:
     days : int
         Number of consecutive days, from ``start_date``.
     start_date : datetime.date
-        First day (times are UTC).
+        First day (a local date in ``time_zone``).
     seed : int
         Seed of every random stream.
     format : str
@@ -64,6 +95,19 @@ class SimulationParams:
     sweeps : bool
         Record the morning point-cloud sweeps (not in Leeds folders, which have no place for
         them).
+    time_zone : str
+        IANA time zone of the deployment (``Europe/London``): the schedules are local times
+        and dates are local dates.
+    layout : str
+        ``daily`` (one file per robot and day) or ``deployment`` (split recordings, as a
+        deployed recorder writes them; not for ``leeds``).
+    split_minutes : float or None
+        Deployment: a file covers at most this much log time, minutes (None: no limit).
+    split_mb : float or None
+        Deployment: a file holds at most this much message payload, MB (None: no limit).
+    around_the_clock : bool
+        Deployment: one recording for the whole deployment, people and robots active through
+        the night, rather than one recording per day ending at about 01:00.
     """
 
     out: Path
@@ -77,6 +121,11 @@ class SimulationParams:
     frame_rate_hz: float = 30.0
     log_every: int = 8
     sweeps: bool = True
+    time_zone: str = "UTC"
+    layout: str = "daily"
+    split_minutes: float | None = 10.0
+    split_mb: float | None = None
+    around_the_clock: bool = False
 
     def __post_init__(self) -> None:
         checks = (
@@ -88,6 +137,16 @@ class SimulationParams:
             ("log-every", 1 <= self.log_every <= 300, "between 1 and 300"),
             ("format", self.format in FORMATS, f"one of {', '.join(FORMATS)}"),
             ("seed", 0 <= self.seed < 2**63, "a non-negative integer"),
+            ("time-zone", _known_zone(self.time_zone),
+             "an IANA time zone name such as 'Europe/London'"),
+            ("layout", self.layout in LAYOUTS, f"one of {', '.join(LAYOUTS)}"),
+            ("split-minutes", _positive_or_none(self.split_minutes), "a positive number or None"),
+            ("split-mb", _positive_or_none(self.split_mb), "a positive number or None"),
+            ("format", self.layout == "daily" or self.format != "leeds",
+             "mcap, rosbag2 or rosbag1 with --layout deployment (Leeds folders are one per "
+             "observation, not split recordings)"),
+            ("around-the-clock", self.layout == "deployment" or not self.around_the_clock,
+             "False with --layout daily (it needs --layout deployment)"),
         )
         for name, ok, bound in checks:
             if not ok:
@@ -98,6 +157,11 @@ class SimulationParams:
     def log_period(self) -> float:
         """Seconds between logged skeleton frames."""
         return self.log_every / self.frame_rate_hz
+
+    @property
+    def split_rule(self) -> SplitRule:
+        """When a deployment recording starts its next file."""
+        return SplitRule(self.split_minutes, self.split_mb)
 
 
 @dataclass(frozen=True)
@@ -223,8 +287,14 @@ def simulate(params: SimulationParams) -> SimulationSummary:
         raise OutputExistsError(str(out))
     out.mkdir(parents=True, exist_ok=True)
     world = default_world()
-    writer = WRITERS[params.format]
     truth = GroundTruthWriter(out / "ground_truth")
+    frames = FramesWriter(out / "ground_truth" / "frames.parquet")
+    layout: DailyLayout | DeploymentLayout
+    if params.layout == "daily":
+        layout = DailyLayout(out, params.format, truth)
+    else:
+        layout = DeploymentLayout(out, params.format, params.split_rule, params.around_the_clock,
+                                  params.time_zone, truth)
     files: list[str] = []
     kept: list[DayResult] = []
     visited = points = 0
@@ -232,14 +302,19 @@ def simulate(params: SimulationParams) -> SimulationSummary:
     sweeps = params.sweeps and params.format != "leeds"
     for d in range(params.days):
         date = params.start_date + dt.timedelta(days=d)
+        span = DAILY if params.layout == "daily" else deployment_span(
+            day_seconds(date, params.time_zone), params.around_the_clock)
         day = simulate_day(date, seed=params.seed, people=params.people_per_day,
                            robots=params.robots, n_waypoints=params.waypoints,
-                           log_period=params.log_period, sweeps=sweeps, world=world)
+                           log_period=params.log_period, sweeps=sweeps, world=world,
+                           time_zone=params.time_zone, span=span)
         visited += len(day.plans)
-        for rec in day.recordings:
-            day_dir = out / rec.day.name / date.isoformat()
-            files += [str(p.relative_to(out)) for p in writer(day_dir, day, rec)]
+        written, recording_of = layout.write_day(day)
+        files += [str(p.relative_to(out)) for p in written]
         truth.add_day(day)
+        frames.add_day(day, recording_of)
+        logger.info("simulated %s: %d visitors, %d observations", date.isoformat(),
+                    len(day.plans), sum(len(r.tracks) for r in day.recordings))
         # Keep only what the statistics need, not the bodies, to bound memory over long runs.
         for rec in day.recordings:
             points += sum(len(c.xyz) for c in rec.clouds)
@@ -248,9 +323,8 @@ def simulate(params: SimulationParams) -> SimulationSummary:
                 tr.cam = tr.truth = tr.conf = np.zeros(0)
         day.plans = []
         kept.append(day)
-        logger.info("simulated %s: %d visitors, %d observations", date.isoformat(),
-                    len(day.plans), sum(len(r.tracks) for r in day.recordings))
+    files += [str(p.relative_to(out)) for p in layout.finish()]
     summary = _summarise(kept, params, files, visited, points)
     files += [str(p.relative_to(out)) for p in truth.finish(world, summary.to_dict())]
+    files.append(str(frames.close().relative_to(out)))
     return SimulationSummary(**{**summary.__dict__, "files": tuple(files)})
-

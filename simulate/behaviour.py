@@ -26,6 +26,9 @@ DAY_END_S = 18 * 3600.0
 # Daily rhythm of arrivals: (centre hour, width h, weight), plus a flat base.
 _PEAKS = ((10.5, 0.6, 1.0), (12.6, 0.7, 1.3), (15.5, 0.6, 0.8))
 _BASE = 0.45
+# Outside the working day: the base decays into the evening, rises before 08:00, and never
+# falls below a small night rate.
+_NIGHT_BASE, _EVENING_FALL_H, _MORNING_RISE_H = 0.06, 2.0, 0.75
 
 _ONE_OFFS = ("cut_birthday_cake", "water_the_plant", "read_notice_board", "stretch",
              "pick_up_from_floor", "phone_call")
@@ -224,19 +227,44 @@ def _stand_for(point: np.ndarray) -> np.ndarray:
     return point[:2] + 0.55 * d / np.linalg.norm(d)
 
 
-def arrival_times(n: int, rng: np.random.Generator) -> np.ndarray:
-    """Arrival times of ``n`` visitors over the working day, sorted, seconds after midnight.
+def arrival_rate(hours: np.ndarray) -> np.ndarray:
+    """The daily rhythm of arrivals (relative rate) at local hours.
 
-    Drawn from the daily rhythm (peaks at 10:30, 12:36 and 15:30 on a flat base) by inverting
-    its cumulative distribution on a fine grid.
+    Peaks at 10:30, 12:36 and 15:30 on a flat base through the working day; outside it the base
+    falls off into the evening (about a fifth of it by midnight) and rises again before 08:00,
+    with a small floor at night (a cleaner, a late worker).
+
+    Parameters
+    ----------
+    hours : ndarray of shape (n,)
+        Hours after local midnight; values past 24 are the next day's.
+
+    Returns
+    -------
+    ndarray of shape (n,)
     """
-    hours = np.linspace(DAY_START_S, DAY_END_S, 2001) / 3600.0
-    rate = _BASE + sum(w * np.exp(-0.5 * ((hours - c) / s) ** 2) for c, s, w in _PEAKS)
-    cdf = np.cumsum(rate)
+    h = hours % 24.0
+    start, end = DAY_START_S / 3600.0, DAY_END_S / 3600.0
+    evening = _NIGHT_BASE + (_BASE - _NIGHT_BASE) * np.exp(-(h - end) / _EVENING_FALL_H)
+    morning = _NIGHT_BASE + (_BASE - _NIGHT_BASE) * np.exp(-(start - h) / _MORNING_RISE_H)
+    base = np.where(h > end, evening, np.where(h < start, morning, _BASE))
+    return base + sum(w * np.exp(-0.5 * ((h - c) / s) ** 2) for c, s, w in _PEAKS)
+
+
+def arrival_times(n: int, rng: np.random.Generator, start_s: float = DAY_START_S,
+                  end_s: float = DAY_END_S) -> np.ndarray:
+    """Arrival times of ``n`` visitors in ``[start_s, end_s)``, sorted, seconds after midnight.
+
+    Drawn from :func:`arrival_rate` by inverting its cumulative distribution on a fine grid.
+    The default window is the working day, 08:00 to 18:00; a deployment's longer windows run
+    into the night.
+    """
+    hours = np.linspace(start_s, end_s, 2001) / 3600.0
+    cdf = np.cumsum(arrival_rate(hours))
     cdf /= cdf[-1]
-    # Arrivals stop 5 minutes before the day ends so every visit ends inside the day.
+    # Arrivals stop 10 minutes before the window ends so nearly every visit ends inside it.
     times = np.interp(rng.random(n), cdf, hours * 3600.0)
-    return np.sort(np.minimum(times, DAY_END_S - 600.0))
+    return np.sort(np.minimum(times, end_s - 600.0))
 
 
 def plan_visit(person_id: int, t: float, rng: np.random.Generator, world: World,
@@ -335,3 +363,41 @@ def _chat(p: _Planner, partner_id: int, rng: np.random.Generator, world: World) 
     q.walk_to(inside)
     q.walk_to(outside)
     return partner
+
+
+def plan_night_visit(person_id: int, t: float, spot: tuple[float, float], until: float,
+                     facing: float, rng: np.random.Generator, world: World) -> Plan:
+    """A late visitor who comes in, stands at ``spot`` (on the phone, waiting) and leaves.
+
+    Deployment layouts add one each night so that some observation crosses local midnight
+    (:mod:`simulate.schedule` picks a spot the robot watches at that time).
+
+    Parameters
+    ----------
+    person_id : int
+    t : float
+        Arrival, seconds after midnight.
+    spot : tuple of 2 float
+        Where they stand, map (x, y), metres.
+    until : float
+        When they stop standing there, seconds after midnight.
+    facing : float
+        The direction they face while standing, radians.
+    rng : numpy Generator
+    world : World
+
+    Returns
+    -------
+    Plan
+    """
+    entrances = list(world.entrances)
+    entry = entrances[int(rng.integers(len(entrances)))]
+    plan = Plan(person_id, float(np.clip(rng.normal(1.72, 0.09), 1.5, 2.0)))
+    outside, inside = world.entrances[entry]
+    p = _Planner(plan, rng, world, t, outside)
+    p.walk_to(inside)
+    p.walk_to(spot)
+    p.stand(max(until - p.t, 1.0), facing)
+    p.walk_to(inside)
+    p.walk_to(outside)
+    return plan

@@ -15,16 +15,21 @@ from functools import cache
 import numpy as np
 
 from simulate.activities import CLASSES, LABELS, routine_weights
-from simulate.behaviour import Episode, Plan, arrival_times, plan_visit
+from simulate.behaviour import Episode, Plan, arrival_times, plan_night_visit, plan_visit
 from simulate.body import Dimensions, pose_sequence
+from simulate.clock import midnight_ns as local_midnight_ns
 from simulate.geometry import CameraModel, CameraPose, segment_hits_boxes
 from simulate.robot import RobotDay, plan_robot_day
+from simulate.schedule import DAILY, NIGHT_ARRIVAL_S, NIGHT_STAY_S, DaySpan, night_spot
 from simulate.sensing import PersonFrames, Track, sense_session
 from simulate.sweeps import Cloud, cast_view
 from simulate.world import World
 
 _STREAM_PEOPLE, _STREAM_ROBOT, _STREAM_SENSING, _STREAM_SWEEP = 0, 1, 2, 3
 STREAM_WRITER = 4  # for writers that add noise of their own (the Leeds CPM copies)
+_STREAM_NIGHT = 5  # the deployment's night visitor (its own stream: the others stay as they are)
+#: Person id of the night visitor (visitors count from 0, chat partners from 100000).
+NIGHT_VISITOR_ID = 200000
 OCCLUDER_KINDS = ("furniture", "key", "clutter")
 _MODEL = CameraModel()
 
@@ -77,13 +82,16 @@ class DayResult:
     seed : int
         The simulation's seed (writers derive their own random streams from it).
     midnight_ns : int
-        Nanoseconds since the epoch at the day's midnight (UTC).
+        Nanoseconds since the epoch (UTC) at the day's local midnight in ``time_zone``; the
+        day's "seconds after midnight" count from it (:mod:`simulate.clock`).
     log_period : float
         Seconds between logged skeleton frames.
     plans : list of Plan
         Every visitor.
     recordings : list of RobotRecording
         One per robot.
+    time_zone : str
+        IANA name of the deployment's time zone.
     """
 
     date: dt.date
@@ -92,6 +100,7 @@ class DayResult:
     log_period: float
     plans: list[Plan]
     recordings: list[RobotRecording]
+    time_zone: str = "UTC"
 
     def stamp_ns(self, frame: np.ndarray) -> np.ndarray:
         """Nanosecond stamps of logged frames."""
@@ -138,7 +147,8 @@ def label_visibility(world: World, n_waypoints: int, model: CameraModel = _MODEL
 
 def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoints: int,
                  log_period: float, sweeps: bool, world: World,
-                 model: CameraModel = _MODEL) -> DayResult:
+                 model: CameraModel = _MODEL, time_zone: str = "UTC",
+                 span: DaySpan = DAILY) -> DayResult:
     """Simulate one day in memory.
 
     Parameters
@@ -155,18 +165,31 @@ def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoi
         Cast the morning point-cloud sweeps.
     world : World
     model : CameraModel
+    time_zone : str
+        IANA time zone: the day's schedule is in local time.
+    span : DaySpan
+        Which hours are simulated (:mod:`simulate.schedule`); the daily layout's by default.
 
     Returns
     -------
     DayResult
     """
-    midnight_ns = int(dt.datetime(date.year, date.month, date.day, tzinfo=dt.UTC).timestamp()
-                      ) * 1_000_000_000
+    midnight_ns = local_midnight_ns(date, time_zone)
     rng = rng_for(seed, date, _STREAM_PEOPLE)
     weights = routine_weights(label_visibility(world, n_waypoints, model))
     plans: list[Plan] = []
-    for i, t in enumerate(arrival_times(people, rng)):
+    for i, t in enumerate(arrival_times(people, rng, *span.arrivals_s)):
         plans.extend(plan_visit(i, float(t), rng, world, weights))
+    occluders = world.box_arrays(OCCLUDER_KINDS)
+    # Robots have their own random streams: planning them first changes none of the draws.
+    rdays = [plan_robot_day(f"robot_{r + 1}", r, world, n_waypoints,
+                            rng_for(seed, date, _STREAM_ROBOT, r), end_s=span.robot_end_s,
+                            hold_s=span.midnight_s, home_s=span.home_s)
+             for r in range(robots)]
+    if span.midnight_s is not None:
+        night = _night_visitor(rdays[0], span.midnight_s, world, model, occluders,
+                               rng_for(seed, date, _STREAM_NIGHT))
+        plans += [night] if night is not None else []
     frames = []
     for plan in plans:
         f = np.arange(int(np.ceil(plan.t_start / log_period)),
@@ -176,11 +199,8 @@ def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoi
         joints, heading = pose_sequence(plan, Dimensions.draw(plan.height, rng), f * log_period,
                                         float(rng.uniform(0, 2 * np.pi)))
         frames.append(PersonFrames(plan.person_id, f, joints, heading))
-    occluders = world.box_arrays(OCCLUDER_KINDS)
     recordings = []
-    for r in range(robots):
-        rday = plan_robot_day(f"robot_{r + 1}", r, world, n_waypoints,
-                              rng_for(seed, date, _STREAM_ROBOT, r))
+    for r, rday in enumerate(rdays):
         srng = rng_for(seed, date, _STREAM_SENSING, r)
         tracks: list[Track] = []
         for k, s in enumerate(rday.sessions):
@@ -194,7 +214,27 @@ def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoi
             wrng = rng_for(seed, date, _STREAM_SWEEP, r)
             clouds = [cast_view(world, v.camera, v.t, model, wrng) for v in rday.sweep]
         recordings.append(RobotRecording(rday, tracks, anns, clouds))
-    return DayResult(date, seed, midnight_ns, log_period, plans, recordings)
+    return DayResult(date, seed, midnight_ns, log_period, plans, recordings, time_zone)
+
+
+def _night_visitor(rday: RobotDay, midnight_s: float, world: World, model: CameraModel,
+                   occluders: tuple[np.ndarray, np.ndarray], rng: np.random.Generator
+                   ) -> Plan | None:
+    """The late visitor who stands in view of ``rday``'s robot across local midnight.
+
+    None when no session covers midnight or nothing is in full view from its waypoint.
+    """
+    session = next((s for s in rday.sessions if s.t0 <= midnight_s < s.t1), None)
+    if session is None:
+        return None
+    found = night_spot(world, session.camera, model, occluders)
+    if found is None:
+        return None
+    spot, facing = found
+    arrive = midnight_s - float(rng.uniform(*NIGHT_ARRIVAL_S))
+    until = midnight_s + float(rng.uniform(*NIGHT_STAY_S))
+    return plan_night_visit(NIGHT_VISITOR_ID, arrive, spot, until,
+                            facing + float(rng.normal(0.0, 0.4)), rng, world)
 
 
 def annotate(plans: list[Plan], tracks: list[Track], midnight_ns: int, log_period: float

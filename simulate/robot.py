@@ -23,6 +23,8 @@ SWEEP_PANS = tuple(np.deg2rad(a) for a in range(-180, 180, 45))
 SWEEP_TILTS = (0.5, 0.02)
 SWEEP_VIEW_S = 4.0  # seconds per sweep view
 SWEEP_START_S = DAY_START_S - 20 * 60.0  # 07:40
+HOLD_BEFORE_S, HOLD_AFTER_S = 15 * 60.0, 10 * 60.0  # the session held through hold_s
+HOME_S = 2 * 60.0  # the drive back to the sweep pose before the next day (around the clock)
 
 
 @dataclass(frozen=True)
@@ -79,7 +81,8 @@ class RobotDay:
 
 
 def plan_robot_day(name: str, index: int, world: World, n_waypoints: int,
-                   rng: np.random.Generator) -> RobotDay:
+                   rng: np.random.Generator, *, end_s: float = DAY_END_S,
+                   hold_s: float | None = None, home_s: float | None = None) -> RobotDay:
     """Schedule a robot's day.
 
     Parameters
@@ -92,6 +95,16 @@ def plan_robot_day(name: str, index: int, world: World, n_waypoints: int,
     n_waypoints : int
         How many of the world's waypoints it uses (3 to 6).
     rng : numpy Generator
+    end_s : float
+        No session starts after this, seconds after midnight; the last one ends at most five
+        minutes later (or by ``home_s - 2 min``).
+    hold_s : float, optional
+        An instant (seconds after midnight) the robot must be observing through: a session that
+        would end less than 15 minutes before it, or before 10 minutes after it, is held at its
+        waypoint until 10 minutes after it (deployments hold through local midnight).
+    home_s : float, optional
+        Drive back to the sweep pose and arrive there by this time (a deployment around the
+        clock, whose next day starts with the sweep).
 
     Returns
     -------
@@ -116,12 +129,17 @@ def plan_robot_day(name: str, index: int, world: World, n_waypoints: int,
     t = max(t, DAY_START_S - 5 * 60.0)
     sessions = []
     k = index % len(wps)
-    while t < DAY_END_S:
+    last = end_s + 5 * 60.0 if home_s is None else min(end_s + 5 * 60.0, home_s - HOME_S)
+    while t < end_s:
         wp = wps[k]
         drive = float(np.hypot(wp.x - pos[0], wp.y - pos[1])) / DRIVE_SPEED + SETTLE_S
         t0 = t + drive
         t1 = min(t0 + 60.0 * 30.0 * wp.share / mean_share * float(rng.uniform(0.7, 1.3)),
-                 DAY_END_S + 5 * 60.0)
+                 last)
+        if hold_s is not None and hold_s - HOLD_BEFORE_S <= t1 < hold_s + HOLD_AFTER_S:
+            # Sessions are back to back (drives take well under 5 minutes), so the one that
+            # would end around hold_s started over 10 minutes before it: hold it through.
+            t1 = min(hold_s + HOLD_AFTER_S, last)
         if t0 >= t1:
             break
         sessions.append(Session(wp, t0, t1))
@@ -130,6 +148,9 @@ def plan_robot_day(name: str, index: int, world: World, n_waypoints: int,
         pos = np.array([wp.x, wp.y])
         t = t1
         k = (k + 1) % len(wps)
+    if home_s is not None:
+        # Back to the sweep pose, the head as the sweep starts it, one second before home_s.
+        knots.append((home_s - 1.0, sx, sy, syaw, views[0].camera.pan, views[0].camera.tilt))
     kn = np.array(knots)
     # Unwrap yaw so a drive turns the short way.
     kn[:, 3] = np.unwrap(kn[:, 3])

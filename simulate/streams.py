@@ -99,6 +99,27 @@ def dynamic_transforms(state: np.ndarray) -> np.ndarray:
     return out
 
 
+def _state_ns(day: DayResult, rec: RobotRecording) -> np.ndarray:
+    """Log times of the robot-state topics (/tf, /robot_pose, /ptu/state), int64 ns."""
+    return day.midnight_ns + np.round(rec.day.state_t * 1e9).astype(np.int64)
+
+
+def _cloud_ns(day: DayResult, rec: RobotRecording) -> np.ndarray:
+    """Log times of the sweep clouds, int64 ns."""
+    return day.midnight_ns + np.round(np.array([c.t for c in rec.clouds]) * 1e9).astype(np.int64)
+
+
+def extent(day: DayResult, rec: RobotRecording) -> tuple[int, int, int]:
+    """First and last log time (ns) and message count of :func:`robot_streams`, unencoded."""
+    times = [_state_ns(day, rec), *(day.stamp_ns(tr.frame) for tr in rec.tracks)]
+    if rec.clouds:
+        times.append(_cloud_ns(day, rec))
+    t = np.concatenate(times)
+    # /tf_static once, plus /tf, /robot_pose and /ptu/state at every state sample.
+    count = 1 + 2 * len(rec.day.state_t) + len(t)
+    return int(t.min()), int(t.max()), count
+
+
 def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool) -> list[Stream]:
     """Every topic of one robot-day, serialised (CDR when ``cdr``, else ROS 1).
 
@@ -113,7 +134,7 @@ def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool) -> list[Stream
     list of Stream
         In a fixed topic order (the tie-break when stamps are equal).
     """
-    state_ns = day.midnight_ns + np.round(rec.day.state_t * 1e9).astype(np.int64)
+    state_ns = _state_ns(day, rec)
     state = rec.day.state
     streams = []
     lay = tf_layout(cdr, _STATIC)
@@ -136,8 +157,7 @@ def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool) -> list[Stream
         encode_rows(lay, state_ns, position=ptu, velocity=velocity))))
     streams.append(skeleton_stream(day, rec, cdr))
     if rec.clouds:
-        cloud_ns = day.midnight_ns + np.round(np.array([c.t for c in rec.clouds]) * 1e9).astype(
-            np.int64)
+        cloud_ns = _cloud_ns(day, rec)
         payloads = [encode_point_cloud(cdr, OPTICAL, int(ns), c.xyz, pack_rgb(c.rgb))
                     for ns, c in zip(cloud_ns, rec.clouds, strict=True)]
         streams.append(Stream(CLOUD_TOPIC, "sensor_msgs/msg/PointCloud2", cloud_ns, payloads))

@@ -5,7 +5,13 @@ Files (under ``<out>/ground_truth/``):
 - ``annotations.csv``: ``robot,date,uuid,label,start_ns,end_ns,start_frame,end_frame,person_id,
   target``; start and end are the stamps of the clip's first and last frame (inclusive), frames
   index the observation's logged frames from 0;
-- ``observations.csv``: ``robot,date,uuid,person_id,waypoint,start_ns,end_ns,frames``;
+- ``observations.csv``: ``robot,date,uuid,person_id,waypoint,start_ns,end_ns,frames``; one row
+  per track, also for a track that crosses local midnight; ``date`` is the local date of its
+  first frame (annotations take their observation's date);
+- ``recordings.csv``: ``robot,recording,file,index,first_log_ns,last_log_ns,messages``, one row
+  per file written (``file`` relative to ``<out>``; a rosbag2 bag's storage file);
+- ``frames.parquet``: one row per logged skeleton message and joint
+  (:mod:`simulate.writers.frames`);
 - ``key_objects.yaml``: a list of ``{name, x, y, z, extent: [dx, dy, dz], interaction: {x, y,
   z}}`` in metres, map frame (the 12 manual key objects);
 - ``summary.json``: the statistics :func:`simulate.api.simulate` returns.
@@ -19,6 +25,7 @@ from pathlib import Path
 
 import yaml
 
+from simulate.clock import local_date
 from simulate.day import DayResult
 from simulate.world import World
 
@@ -26,6 +33,8 @@ ANNOTATION_COLUMNS = ("robot", "date", "uuid", "label", "start_ns", "end_ns", "s
                       "end_frame", "person_id", "target")
 OBSERVATION_COLUMNS = ("robot", "date", "uuid", "person_id", "waypoint", "start_ns", "end_ns",
                        "frames")
+RECORDING_COLUMNS = ("robot", "recording", "file", "index", "first_log_ns", "last_log_ns",
+                     "messages")
 
 
 class GroundTruthWriter:
@@ -44,26 +53,38 @@ class GroundTruthWriter:
         self._obs = (folder / "observations.csv").open("w", newline="", encoding="utf-8")
         self._ann_csv = csv.writer(self._ann, lineterminator="\n")
         self._obs_csv = csv.writer(self._obs, lineterminator="\n")
+        self._rec = (folder / "recordings.csv").open("w", newline="", encoding="utf-8")
+        self._rec_csv = csv.writer(self._rec, lineterminator="\n")
         self._ann_csv.writerow(ANNOTATION_COLUMNS)
         self._obs_csv.writerow(OBSERVATION_COLUMNS)
+        self._rec_csv.writerow(RECORDING_COLUMNS)
 
     def add_day(self, day: DayResult) -> None:
         """Append the annotations and observations of one day (every robot)."""
-        date = day.date.isoformat()
         for rec in day.recordings:
+            dates = {tr.uuid: local_date(int(day.stamp_ns(tr.frame[:1])[0]), day.time_zone)
+                     .isoformat() for tr in rec.tracks}
             for a in rec.annotations:
-                self._ann_csv.writerow((rec.day.name, date, a.uuid, a.label, a.start_ns, a.end_ns,
-                                        a.start_frame, a.end_frame, a.person_id, a.target))
+                self._ann_csv.writerow((rec.day.name, dates[a.uuid], a.uuid, a.label, a.start_ns,
+                                        a.end_ns, a.start_frame, a.end_frame, a.person_id,
+                                        a.target))
             for tr in rec.tracks:
                 ns = day.stamp_ns(tr.frame[[0, -1]])
-                self._obs_csv.writerow((rec.day.name, date, tr.uuid, tr.person_id,
+                self._obs_csv.writerow((rec.day.name, dates[tr.uuid], tr.uuid, tr.person_id,
                                         rec.day.sessions[tr.session].waypoint.name, int(ns[0]),
                                         int(ns[1]), len(tr.frame)))
+
+    def add_file(self, robot: str, recording: str, file: str, index: int, first_log_ns: int,
+                 last_log_ns: int, messages: int) -> None:
+        """Append a row of ``recordings.csv`` (``file`` relative to the output folder)."""
+        self._rec_csv.writerow((robot, recording, file, index, first_log_ns, last_log_ns,
+                                messages))
 
     def finish(self, world: World, summary: dict) -> list[Path]:
         """Write the key-object file and the summary; close the CSV files."""
         self._ann.close()
         self._obs.close()
+        self._rec.close()
         objects = [
             {
                 "name": o.name,
@@ -80,5 +101,6 @@ class GroundTruthWriter:
         summary_path = self.folder / "summary.json"
         summary_path.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n",
                                 encoding="utf-8")
-        names = ("annotations.csv", "observations.csv", "key_objects.yaml", "summary.json")
+        names = ("annotations.csv", "observations.csv", "recordings.csv", "key_objects.yaml",
+                 "summary.json")
         return [self.folder / n for n in names]

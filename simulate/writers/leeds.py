@@ -1,6 +1,7 @@
 """Leeds mobile-robot dataset folders (the source paper's public layout, DESIGN §5).
 
-One folder per observation (track), ``<day_dir>/<YYYY-MM-DD>_<HH:MM:SS>_<uuid>/``, holding
+One folder per observation (track), ``<day_dir>/<YYYY-MM-DD>_<HH:MM:SS>_<uuid>/`` (the local
+date and the local time of its first frame), holding
 
 - ``skeleton/skl_00001.txt`` ...: first line ``time:<secs>.<nsecs>`` (nanoseconds with 9
   digits), then one line per joint ``name,x2d,y2d,x,y,z,confidence`` (pixels; camera optical
@@ -26,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ingest.msgs.definitions import JOINT_NAMES
+from simulate.clock import zone
 from simulate.day import STREAM_WRITER, DayResult, RobotRecording, rng_for
 from simulate.geometry import CameraModel, CameraPose
 from simulate.sensing import Track
@@ -82,7 +84,7 @@ def write_leeds(day_dir: Path, day: DayResult, rec: RobotRecording) -> list[Path
     written = []
     for tr in rec.tracks:
         ns = day.stamp_ns(tr.frame)
-        start = dt.datetime.fromtimestamp(ns[0] / 1e9, tz=dt.UTC)
+        start = dt.datetime.fromtimestamp(ns[0] / 1e9, tz=zone(day.time_zone))
         folder = day_dir / f"{day.date.isoformat()}_{start:%H:%M:%S}_{tr.uuid}"
         for sub in ("skeleton", "cpm_skeleton", "robot"):
             (folder / sub).mkdir(parents=True, exist_ok=True)
