@@ -1,13 +1,13 @@
 """Local time of a deployment: midnights, day lengths, local dates and recording names.
 
 A simulated day's times (the visitors' arrivals, the robot's schedule, "seconds after midnight")
-are local times in the deployment's IANA time zone. They are counted as *elapsed* seconds from
-the local midnight, on the UTC timeline: ``stamp = midnight_ns(date) + t * 1e9``. On a day whose
-clocks change (daylight saving time) the schedule therefore keeps its elapsed-time shape and
-shifts by the change on the wall clock after it (08:00 after a spring-forward midnight... is
-still 8 h after midnight, which the wall clock reads as 09:00 from 03:00 on); the day itself is
-23 or 25 hours long, as :func:`day_seconds` says, and whatever a day simulates past its length
-belongs to the next local date.
+are local times in the deployment's IANA time zone, counted as *elapsed* seconds from the local
+midnight on the UTC timeline: ``stamp_ns = midnight_ns(date) + t * 1e9``. On a day whose clocks
+change (daylight saving time) the schedule keeps its elapsed-time shape, so after the change the
+wall clock reads an hour more (spring) or less (autumn) than the nominal time: the 07:40 sweep
+of a day whose clocks went back at 02:00 starts at 06:40 on the wall clock. Such a day is 23 or
+25 hours long (:func:`day_seconds`); what a day simulates past its length falls on the next
+local date, and every date written (file names, ground truth) is the local date of the stamp.
 """
 
 from __future__ import annotations
