@@ -22,8 +22,9 @@ SQLITE_MAGIC = b"SQLite format 3\x00"
 _HASH_BLOCK = 1 << 20
 # Files that belong to a dataset's layout without being logs themselves.
 _IGNORED_NAMES = frozenset({"labels.txt", "meta.txt", "README", "README.md", ".DS_Store"})
-# Text files beside logs (ground truth, metadata) that are not sources unless recognised.
-_SIDE_FILE_SUFFIXES = frozenset({".csv", ".yaml", ".yml", ".json", ".txt", ".md"})
+# Files beside logs (ground truth such as the simulator's frames.parquet, metadata) that are not
+# sources unless recognised.
+_SIDE_FILE_SUFFIXES = frozenset({".csv", ".yaml", ".yml", ".json", ".txt", ".md", ".parquet"})
 ANNOTATION_COLUMNS = ("uuid", "label", "start_ns", "end_ns")
 
 

@@ -477,3 +477,13 @@ def test_bad_deployment_parameters_are_refused(tmp_path: Path, kw: dict, name: s
     with pytest.raises(SimulationParamsError) as err:
         SimulationParams(out=tmp_path, **kw)
     assert err.value.name == name and f"--{name}" in str(err.value)
+
+
+def test_ingest_finds_the_logs_and_skips_the_ground_truth_tables(london: tuple) -> None:
+    """``awh ingest <out>`` takes the split files and the annotations, not frames.parquet."""
+    from ingest.sources import discover
+
+    out, _, recordings = london
+    found = {(s.format.value, s.path.name) for s in discover([out])}
+    expected = {("mcap", f.path.name) for fs in recordings.values() for f in fs}
+    assert found == expected | {("annotations", "annotations.csv")}
