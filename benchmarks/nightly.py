@@ -66,7 +66,8 @@ def main() -> None:
             begin, cpu_begin = time.perf_counter(), _children_cpu()
             result = subprocess.run([sys.executable, "-c", NIGHT, "--warehouse", str(warehouse),
                                      "nightly", "--date", date.isoformat(), "--inbox",
-                                     str(inbox), "-j", "1"], capture_output=True, text=True)
+                                     str(inbox), "--quiet-period", "0", "-j", "1"],
+                                    capture_output=True, text=True)
             seconds, cpu = time.perf_counter() - begin, _children_cpu() - cpu_begin
             if result.returncode != 0:
                 errors = [line for line in result.stderr.splitlines()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from pipeline.config import Config
+from pipeline.config import Config, with_quiet_period
 from pipeline.executor import ExecutorSpec
 from pipeline.ingest import IngestSummary, run_ingest
 from pipeline.objects import import_manual_objects
@@ -20,7 +20,8 @@ def ingested_warehouse(root: Path, logs: Path, config: Config,
     warehouse = init_warehouse(root, config).warehouse
     with stage_run(warehouse, "ingest", refresh_catalog=False) as run:
         start = time.perf_counter()
-        summary = run_ingest(run, config, [logs], executor=executor)
+        # The simulator has closed every log: no quiet period to wait for.
+        summary = run_ingest(run, with_quiet_period(config, 0), [logs], executor=executor)
         seconds = time.perf_counter() - start
     return warehouse, summary, seconds
 

@@ -4,6 +4,8 @@ A *source* is one unit of ingest with its own ``file_id``: an MCAP file, a ROS 1
 folder (``metadata.yaml`` and its storage files), or one observation folder of the Leeds dataset
 (``<date>_<HH:MM:SS>_<uuid>/`` holding ``skeleton/skl_*.txt``). Anything else found is a source of
 format ``unknown``, recorded as failed with the reason, so nothing a user handed over goes unseen.
+A file or folder with a temporary name (:func:`ingest.arrivals.is_temporary_name`), or a source
+folder holding one, is still being written: it is listed as *waiting* and not read.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 
+from ingest.arrivals import TEMPORARY_REASON, is_temporary_name
 from ingest.errors import MissingPathError
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -128,30 +131,79 @@ def _is_rosbag2_storage(path: Path) -> bool:
     return path.suffix in (".db3", ".mcap") or _magic(path).startswith(SQLITE_MAGIC)
 
 
+@dataclass(frozen=True)
+class Waiting:
+    """A path found that is not ready to read (see :mod:`ingest.arrivals`), and why."""
+
+    path: Path
+    reason: str
+
+
+@dataclass
+class Found:
+    """What :func:`find_sources` found: the sources to read and the paths left waiting."""
+
+    sources: list[Source]
+    waiting: list[Waiting]
+
+
 def discover(paths: list[Path]) -> list[Source]:
     """Every source under ``paths`` (files and folders, recursively), in a stable order."""
+    return find_sources(paths).sources
+
+
+def find_sources(paths: list[Path]) -> Found:
+    """Every source under ``paths``, and every path left waiting, each in a stable order.
+
+    A folder named on the command line is searched whatever its name (an inbox may well be a
+    hidden folder); a file named there, and everything found inside a folder, is checked for a
+    temporary name.
+    """
     found: dict[Path, Source] = {}
+    waiting: dict[Path, Waiting] = {}
     for given in paths:
         if not given.exists():
             raise MissingPathError(given)
-        _walk(given.absolute(), found)
-    return [found[p] for p in sorted(found)]
+        path = given.absolute()
+        if path.is_file() and is_temporary_name(path.name):
+            waiting[path] = Waiting(path, TEMPORARY_REASON)
+            continue
+        _walk(path, found, waiting)
+    return Found([found[p] for p in sorted(found)], [waiting[p] for p in sorted(waiting)])
 
 
-def _walk(path: Path, found: dict[Path, Source]) -> None:
+def _temporary_inside(folder: Path) -> Path | None:
+    """The first file or folder with a temporary name inside a source folder, if any."""
+    for path in sorted(folder.rglob("*")):
+        if is_temporary_name(path.name) and path.name not in _IGNORED_NAMES:
+            return path.relative_to(folder)
+    return None
+
+
+def _folder_source(path: Path, source: Source, found: dict[Path, Source],
+                   waiting: dict[Path, Waiting]) -> None:
+    inside = _temporary_inside(path)
+    if inside is None:
+        found[path] = source
+    else:
+        waiting[path] = Waiting(path, f"holds {str(inside)!r}, a {TEMPORARY_REASON}")
+
+
+def _walk(path: Path, found: dict[Path, Source], waiting: dict[Path, Waiting]) -> None:
     if path.is_file():
         source = detect_file(path) if path.name not in _IGNORED_NAMES else None
         if source is not None:
             found[path] = source
         return
     if (path / "metadata.yaml").is_file():
-        found[path] = Source(path, SourceFormat.ROSBAG2)
+        _folder_source(path, Source(path, SourceFormat.ROSBAG2), found, waiting)
         return
     if is_leeds_observation(path):
-        found[path] = Source(path, SourceFormat.LEEDS)
+        _folder_source(path, Source(path, SourceFormat.LEEDS), found, waiting)
         return
     entries = sorted(os.scandir(path), key=lambda e: e.name)
-    files = [Path(e.path) for e in entries if e.is_file() and e.name not in _IGNORED_NAMES]
+    files = [Path(e.path) for e in entries if e.is_file() and e.name not in _IGNORED_NAMES
+             and not is_temporary_name(e.name)]
     storage = [f for f in files if _is_rosbag2_storage(f)]
     # A folder of .db3 files with no metadata.yaml is a damaged rosbag2 folder, not loose logs.
     if storage and any(f.suffix == ".db3" for f in storage):
@@ -159,6 +211,9 @@ def _walk(path: Path, found: dict[Path, Source]) -> None:
                              "restore it (`ros2 bag reindex`) and ingest again")
         return
     for entry in entries:
-        if entry.name.startswith("."):
+        if entry.name in _IGNORED_NAMES:
             continue
-        _walk(Path(entry.path), found)
+        if is_temporary_name(entry.name):
+            waiting[Path(entry.path)] = Waiting(Path(entry.path), TEMPORARY_REASON)
+            continue
+        _walk(Path(entry.path), found, waiting)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-from pipeline.cli_options import executor_options, parse_date
+from pipeline.cli_options import executor_options, parse_date, quiet_period_option
 from pipeline.cli_options import executor_spec as _executor_spec
 from warehouse.errors import AwhError
 
@@ -131,33 +131,52 @@ def catalog(state: CliState) -> None:
 @cli.command()
 @click.argument("paths", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--force", is_flag=True, help="Read sources again even if already ingested.")
+@quiet_period_option
 @executor_options
 @pass_state
-def ingest(state: CliState, paths: tuple[Path, ...], force: bool, workers: int,
-           executor_kind: str, scheduler: str | None) -> None:
+def ingest(state: CliState, paths: tuple[Path, ...], force: bool, quiet_period: float | None,
+           workers: int, executor_kind: str, scheduler: str | None) -> None:
     """Ingest robot logs (MCAP, ROS 1 bags, rosbag2 folders, Leeds folders) under PATHS."""
+    from pipeline.config import with_quiet_period
     from pipeline.errors import PipelineError
-    from pipeline.ingest import run_ingest
+    from pipeline.ingest import STATUSES, run_ingest
     from pipeline.workspace import open_warehouse, stage_run
 
     warehouse, config_ = open_warehouse(state.root)
+    config_ = with_quiet_period(config_, quiet_period)
     spec = _executor_spec(executor_kind, workers or config_.ingest.workers, scheduler)
     with stage_run(warehouse, "ingest") as run:
         summary = run_ingest(run, config_, list(paths), executor=spec, force=force)
-    for outcome in summary.outcomes:
-        if outcome.status != "ok":
-            click.echo(f"  {outcome.status:<8} {outcome.path}: {outcome.error}")
-    counts = ", ".join(f"{summary.count(s)} {s}" for s in ("ok", "partial", "failed", "skipped")
-                       if summary.count(s))
+    for line in _outcome_lines(summary):
+        click.echo(line)
+    counts = [f"{summary.count(s)} {s}" for s in STATUSES if summary.count(s)]
+    if summary.superseding:
+        counts.append(f"{len(summary.superseding)} superseded")
     messages = sum(o.messages for o in summary.outcomes)
-    click.echo(f"ingested {len(summary.outcomes)} sources ({counts or 'none'}): {messages:,} "
-               f"messages in {summary.seconds:.1f} s")
+    click.echo(f"ingested {len(summary.outcomes)} sources ({', '.join(counts) or 'none'}): "
+               f"{messages:,} messages in {summary.seconds:.1f} s")
     for table, rows in sorted(summary.rows.items()):
         click.echo(f"  {table:<16} {rows:>12,} rows")
     failed = summary.count("failed")
     if failed:
         raise PipelineError(f"{failed} of {len(summary.outcomes)} sources failed (listed above); "
                             "the others were ingested; fix or remove those and run again")
+
+
+def _outcome_lines(summary, skipped: bool = True) -> list[str]:
+    """One line per source that needs a word: not read as usual, waiting, or superseding;
+    ``skipped=False`` leaves out the ones already in (a night's inbox keeps its files)."""
+    lines = []
+    for outcome in summary.outcomes:
+        if outcome.status == "skipped" and not skipped and not outcome.superseded:
+            continue
+        if outcome.superseded:
+            note = f"; {outcome.error}" if outcome.error else ""
+            lines.append(f"  {outcome.status:<8} {outcome.path}: superseded "
+                         f"{', '.join(outcome.superseded)} (read before at this path){note}")
+        elif outcome.status != "ok":
+            lines.append(f"  {outcome.status:<8} {outcome.path}: {outcome.error}")
+    return lines
 
 
 @cli.command()
@@ -225,8 +244,13 @@ def _night_lines(night) -> list[str]:
     lines = [f"night {night.date}:"]
     if "ingest" in stages:
         ingest = stages["ingest"]
+        extra = "".join(f", {n} {what}" for n, what in (
+            (ingest.count("partial"), "partial"), (ingest.count("failed"), "failed"),
+            (ingest.count("waiting"), "waiting"), (len(ingest.superseding), "superseded"))
+            if n)
         lines.append(f"  ingest     {len(ingest.outcomes)} sources "
-                     f"({ingest.count('ok')} new, {ingest.count('skipped')} already in)")
+                     f"({ingest.count('ok')} new, {ingest.count('skipped')} already in{extra})")
+        lines.extend("  " + line for line in _outcome_lines(ingest, skipped=False))
     if "transform" in stages:
         t = stages["transform"]
         lines.append(f"  transform  {t.observations} observations ({t.failed_observations} "
@@ -249,15 +273,18 @@ def _night_lines(night) -> list[str]:
 @click.option("--date", "date", callback=parse_date, required=True, help="The night, YYYY-MM-DD.")
 @click.option("--inbox", type=click.Path(path_type=Path), default=None,
               help="Folder of new logs (default: warehouse.inbox, else <warehouse>/inbox).")
+@quiet_period_option
 @executor_options
 @pass_state
-def nightly(state: CliState, date, inbox: Path | None, workers: int, executor_kind: str,
-            scheduler: str | None) -> None:
+def nightly(state: CliState, date, inbox: Path | None, quiet_period: float | None, workers: int,
+            executor_kind: str, scheduler: str | None) -> None:
     """Every stage of one night: ingest, transform, model, activities, catalog."""
+    from pipeline.config import with_quiet_period
     from pipeline.nightly import run_night
     from pipeline.workspace import open_warehouse
 
     warehouse, config_ = open_warehouse(state.root)
+    config_ = with_quiet_period(config_, quiet_period)
     night = run_night(warehouse, config_, date, inbox,
                       _executor_spec(executor_kind, workers, scheduler))
     for line in _night_lines(night):
@@ -268,15 +295,18 @@ def nightly(state: CliState, date, inbox: Path | None, workers: int, executor_ki
 @click.option("--start", "start", callback=parse_date, required=True, help="First night.")
 @click.option("--end", "end", callback=parse_date, required=True, help="Last night (inclusive).")
 @click.option("--inbox", type=click.Path(path_type=Path), default=None)
+@quiet_period_option
 @executor_options
 @pass_state
-def backfill(state: CliState, start, end, inbox: Path | None, workers: int, executor_kind: str,
-             scheduler: str | None) -> None:
+def backfill(state: CliState, start, end, inbox: Path | None, quiet_period: float | None,
+             workers: int, executor_kind: str, scheduler: str | None) -> None:
     """Run the nights START..END in order."""
+    from pipeline.config import with_quiet_period
     from pipeline.nightly import run_backfill
     from pipeline.workspace import open_warehouse
 
     warehouse, config_ = open_warehouse(state.root)
+    config_ = with_quiet_period(config_, quiet_period)
 
     def show(night) -> None:
         for line in _night_lines(night):

@@ -21,6 +21,14 @@ def executor_options(command):
                         help="Worker processes (0: one per core).")(command)
 
 
+def quiet_period_option(command):
+    """``--quiet-period SECONDS``: ``ingest.quiet_period_s`` for this run only."""
+    return click.option("--quiet-period", "quiet_period", type=click.FloatRange(min=0),
+                        default=None, metavar="SECONDS",
+                        help="Read sources whose files have not changed for this long "
+                             "(default: ingest.quiet_period_s; 0: read everything now).")(command)
+
+
 def executor_spec(kind: str, workers: int, scheduler: str | None) -> ExecutorSpec:
     return ExecutorSpec(kind=kind, workers=workers, scheduler=scheduler)
 

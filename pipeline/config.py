@@ -53,6 +53,9 @@ class IngestSection:
         {}, "topic -> role (skeleton, tf, robot_pose, joint_states, point_cloud, image) for "
         "robots whose topics the message type alone does not place"
     )
+    quiet_period_s: float = _param(
+        30.0, "a source is read once its files have not changed for this long, seconds (a "
+        "copy or recording still under way waits for a later run); 0: read everything now")
 
 
 @dataclass(frozen=True)
@@ -327,6 +330,8 @@ def validate(config: Config, source: str = "configuration") -> None:
     _require(0 < m.classification_threshold < 1, source,
              "models.classification_threshold must be in (0, 1)")
     _require(config.ingest.workers >= 0, source, "ingest.workers must be >= 0")
+    _require(config.ingest.quiet_period_s >= 0, source,
+             f"ingest.quiet_period_s = {config.ingest.quiet_period_s} must be >= 0")
     try:
         import zoneinfo
 
@@ -387,6 +392,17 @@ def graph_path_params(config: Config) -> GraphPathParams:
     c = config.codewords
     return GraphPathParams(max_length=c.max_path_nodes, max_rows=c.max_rows,
                            subject_types=dict(c.subject_types))
+
+
+def with_quiet_period(config: Config, seconds: float | None) -> Config:
+    """``config`` with ``ingest.quiet_period_s`` set for one run (``--quiet-period``);
+    ``None`` keeps the configured value."""
+    if seconds is None:
+        return config
+    changed = dataclasses.replace(config, ingest=dataclasses.replace(
+        config.ingest, quiet_period_s=float(seconds)))
+    validate(changed, "--quiet-period")
+    return changed
 
 
 def config_to_dict(config: Config) -> dict[str, dict[str, Any]]:

@@ -74,7 +74,7 @@ def run_demo(demo_dir: Path) -> None:
     for day in range(DAYS):
         date = (START + dt.timedelta(days=day)).isoformat()
         _step(f"Night {date}: ingest what is new, encode the day, update the activity model",
-              *w, "nightly", "--date", date, "--inbox", str(logs))
+              *w, "nightly", "--date", date, "--inbox", str(logs), "--quiet-period", "0")
     _step("What is in the warehouse", *w, "status")
     _step("The activities the robot learned this week", *w, "sql", ACTIVITY_SUMMARY)
     for title, query in EXAMPLE_QUERIES:

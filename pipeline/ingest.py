@@ -1,51 +1,58 @@
 """The ingest stage: sources under the given paths into the bronze tables (DESIGN §6).
 
-Sources are hashed first, so that a source already in ``raw_files`` (the same bytes under any
+First the arrival rules (:mod:`ingest.arrivals`): a temporary name, or a source whose files
+changed less than ``ingest.quiet_period_s`` ago, is left *waiting* for a later run, unread.
+The others are hashed, so that a source already in ``raw_files`` (the same bytes under any
 name) is skipped, and two copies handed over in one run are read once. Each remaining source is
-read and written by one worker process: ``ingest_source`` writes the source's files of every
-bronze table, one per date partition, and its ``raw_files`` row last, so a source whose row is
-missing was never finished and is read again, its leftovers replaced.
+read and written by one worker process (:func:`ingest_source`); a source whose files moved
+between the stat before hashing and the one after reading is discarded and waits too.
+
+A source at a path that ``raw_files`` holds with other content (the file grew, was completed,
+or was replaced) *supersedes* the old one: the old file_id's rows leave every bronze table.
+The order of the writes is chosen so that the ``raw_files`` row, which marks a source as
+ingested, always comes last; see :func:`ingest_source`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import logging
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-import pyarrow as pa
-
-from ingest.api import IngestOptions, SourceResult, finish, read_source
-from ingest.sources import Source, discover, file_id_of
+from ingest.api import IngestOptions
+from ingest.arrivals import FileStat, quiet_wait_reason, stat_files
+from ingest.sources import Source, file_id_of, find_sources
 from pipeline.config import Config
 from pipeline.executor import Executor, ExecutorSpec, open_executor
+from pipeline.ingest_worker import (
+    IngestTask,
+    SourceOutcome,
+    ingest_source,
+    remove_superseded,
+    waiting,
+)
+from pipeline.known_sources import KnownSources
 from pipeline.progress import StageProgress
 from pipeline.source_hashes import SourceHashes, stat_key
 from pipeline.workspace import StageRun
 from warehouse.lake import Warehouse
 from warehouse.ledger import fingerprint
 
+__all__ = ["IngestSummary", "SourceOutcome", "run_ingest"]
+
 log = logging.getLogger(__name__)
 
-
-@dataclass(frozen=True)
-class SourceOutcome:
-    """What ingesting one source did, as the summary and the ledger count it."""
-
-    path: str
-    file_id: str
-    format: str
-    status: str  # ok | partial | failed | skipped
-    error: str | None = None
-    messages: int = 0
-    rows: dict[str, int] = field(default_factory=dict)
-    size: int = 0
+STATUSES = ("ok", "partial", "failed", "skipped", "waiting")
+"""Every status a :class:`SourceOutcome` can have, in the order the summary lists them."""
 
 
 @dataclass
 class IngestSummary:
+    """Every source's outcome, in the order found (waiting ones first), and the time taken."""
+
     outcomes: list[SourceOutcome] = field(default_factory=list)
     seconds: float = 0.0
 
@@ -60,6 +67,15 @@ class IngestSummary:
                 total[table] = total.get(table, 0) + n
         return total
 
+    @property
+    def superseding(self) -> list[SourceOutcome]:
+        """The outcomes that replaced sources read before at their path."""
+        return [o for o in self.outcomes if o.superseded]
+
+    def touched_dates(self) -> tuple[dt.date, ...]:
+        """Sorted partition dates any source of the run wrote to or removed rows from."""
+        return tuple(sorted({d for o in self.outcomes for d in o.dates}))
+
 
 def summary_messages(summary: IngestSummary) -> int:
     return sum(o.messages for o in summary.outcomes)
@@ -70,18 +86,6 @@ def ingest_options(config: Config) -> IngestOptions:
                          time_zone=config.warehouse.time_zone)
 
 
-def ingested_hashes(warehouse: Warehouse) -> dict[str, tuple[str, str]]:
-    """sha256 -> (path, status) of every source already in ``raw_files``."""
-    known = {}
-    for date in warehouse.partitions("raw_files"):
-        table = warehouse.read_partition("raw_files", date)
-        for sha, path, status in zip(table.column("sha256").to_pylist(),
-                                     table.column("path").to_pylist(),
-                                     table.column("status").to_pylist(), strict=True):
-            known[sha] = (path, status)
-    return known
-
-
 def _skip_reason(path: str, earlier_path: str, earlier_status: str) -> str:
     if earlier_status == "in this run":
         return f"the same content as {earlier_path}, read in this run"
@@ -89,46 +93,6 @@ def _skip_reason(path: str, earlier_path: str, earlier_status: str) -> str:
     if earlier_status == "failed":
         return f"already tried{where} and it failed; --force tries again"
     return f"already ingested{where} ({earlier_status}); --force reads it again"
-
-
-def ingest_source(root: str, source: Source, sha256: str, options: IngestOptions) -> SourceOutcome:
-    """Read one source and write its bronze files; runs in a worker process."""
-    warehouse = Warehouse(root)
-    file_id = file_id_of(sha256)
-    warehouse.remove_source(file_id)  # leftovers of an unfinished or --force run
-    try:
-        result = read_source(source, options, sha256=sha256)
-    except Exception as err:
-        # A bug met on one source must not stop the others: record it and go on.
-        log.exception("internal error while reading %s", source.path)
-        result = failed_result(source, sha256, options, f"internal error: {type(err).__name__}: "
-                               f"{(str(err).splitlines() or [''])[0]}")
-    rows = {}
-    raw_files = result.tables.pop("raw_files")
-    for table_name, table in sorted(result.tables.items()):
-        rows[table_name] = _write_by_date(warehouse, table_name, file_id, table)
-    _write_by_date(warehouse, "raw_files", file_id, raw_files)
-    return SourceOutcome(str(source.path), file_id, result.format, result.status, result.error,
-                         result.messages, rows, result.size)
-
-
-def failed_result(source: Source, sha256: str, options: IngestOptions,
-                  error: str) -> SourceResult:
-    result = SourceResult(source, sha256, file_id_of(sha256), source.size(), source.format.value,
-                          status="failed", error=error)
-    return finish(result, {}, [], options)
-
-
-def _write_by_date(warehouse: Warehouse, table_name: str, file_id: str, table: pa.Table) -> int:
-    days = table.column("date").combine_chunks().cast(pa.int32()).to_numpy()
-    data = table.drop_columns(["date"])
-    # One date (the usual case) needs no sort of every row's day.
-    unique_days = days[:1] if len(days) and days.min() == days.max() else np.unique(days)
-    for day in unique_days:
-        part = data if len(unique_days) == 1 else data.filter(pa.array(days == day))
-        date = dt.date(1970, 1, 1) + dt.timedelta(days=int(day))
-        warehouse.write_source(table_name, date, file_id, part)
-    return table.num_rows
 
 
 def _hash_task(source: Source) -> tuple[str, int]:
@@ -146,8 +110,19 @@ def _hashes(pool: Executor, sources: list[Source], keys: list[str],
             for source, sha in zip(sources, cached, strict=True)]
 
 
-def _ingest_task(task: tuple[str, Source, str, IngestOptions]) -> SourceOutcome:
-    return ingest_source(*task)
+def _ready(sources: list[Source], quiet_period_s: float, summary: IngestSummary
+           ) -> list[tuple[Source, tuple[FileStat, ...]]]:
+    """The sources past their quiet period, each with its stats; the others wait."""
+    now_ns = time.time_ns()
+    ready = []
+    for source in sources:
+        stats = stat_files(source.files())
+        reason = quiet_wait_reason(stats, now_ns, quiet_period_s)
+        if reason is None:
+            ready.append((source, stats))
+        else:
+            summary.outcomes.append(waiting(source.path, reason, source.format.value))
+    return ready
 
 
 def run_ingest(run: StageRun, config: Config, paths: list[Path],
@@ -155,14 +130,17 @@ def run_ingest(run: StageRun, config: Config, paths: list[Path],
     """Ingest every source under ``paths`` into ``run.warehouse`` (which the caller holds).
 
     Sources are hashed and read in parallel on ``executor`` (default: local, one process per
-    core or ``ingest.workers``); the tables do not depend on which executor ran.
+    core or ``ingest.workers``); the tables do not depend on which executor ran. Sources not
+    ready (see the module docstring) come back as ``waiting`` outcomes, first.
     """
     warehouse = run.warehouse
     options = ingest_options(config)
-    sources = discover(paths)
+    found = find_sources(paths)
+    summary = IngestSummary([waiting(w.path, w.reason) for w in found.waiting])
+    ready = _ready(found.sources, config.ingest.quiet_period_s, summary)
+    sources = [source for source, _ in ready]
     spec = executor or ExecutorSpec(workers=config.ingest.workers)
-    summary = IngestSummary()
-    known = {} if force else ingested_hashes(warehouse)
+    known = KnownSources.read(warehouse)
     remembered = SourceHashes(warehouse)
     keys = [stat_key(source) for source in sources]
     with open_executor(spec, tasks=len(sources)) as pool:
@@ -170,27 +148,63 @@ def run_ingest(run: StageRun, config: Config, paths: list[Path],
         for source, key, (sha256, _) in zip(sources, keys, hashes, strict=True):
             remembered.put(source, key, sha256)
         remembered.save()
-        todo: list[tuple[Source, str]] = []
-        for source, (sha256, size) in zip(sources, hashes, strict=True):
-            earlier = known.get(sha256)
-            if earlier is not None:
-                summary.outcomes.append(SourceOutcome(
-                    str(source.path), file_id_of(sha256), source.format.value, "skipped",
-                    _skip_reason(str(source.path), *earlier), size=size))
+        tasks: list[IngestTask] = []
+        emptied: list[tuple[int, tuple[str, ...]]] = []
+        in_this_run: dict[str, str] = {}
+        for (source, stats), (sha256, size) in zip(ready, hashes, strict=True):
+            supersedes = known.superseded_by(source.path, sha256)
+            earlier = known.by_sha.get(sha256)
+            if sha256 in in_this_run:
+                summary.outcomes.append(_skipped(source, sha256, size, _skip_reason(
+                    str(source.path), in_this_run[sha256], "in this run")))
                 continue
-            known[sha256] = (str(source.path), "in this run")
-            todo.append((source, sha256))
-        run.input_fingerprint = fingerprint(sorted(sha for _, sha in todo), options.time_zone)
-        done_bytes = 0
-        with StageProgress("ingest", len(todo), "sources") as progress:
-            tasks = [(str(warehouse.root), source, sha, options) for source, sha in todo]
-            for outcome in pool.imap(_ingest_task, tasks):
-                summary.outcomes.append(outcome)
-                for table, n in outcome.rows.items():
-                    run.wrote(table, n)
-                done_bytes += outcome.size
-                rate = done_bytes / 1e6 / max(progress.elapsed_s, 1e-9)
-                progress.advance(detail=f"{summary_messages(summary):,} messages, "
-                                        f"{rate:.1f} MB/s")
-            summary.seconds = progress.elapsed_s
+            if earlier is not None and not force:
+                summary.outcomes.append(_skipped(source, sha256, size, _skip_reason(
+                    str(source.path), earlier.path, earlier.status)))
+                if supersedes:
+                    # Its new content is in under another name: the old content goes.
+                    emptied.append((len(summary.outcomes) - 1, supersedes))
+                continue
+            in_this_run[sha256] = str(source.path)
+            tasks.append(IngestTask(str(warehouse.root), source, sha256, options, stats,
+                                    supersedes))
+        run.input_fingerprint = fingerprint(sorted(t.sha256 for t in tasks), options.time_zone)
+        _run_tasks(run, pool, tasks, summary, remembered)
+    _supersede_skipped(warehouse, emptied, summary)
+    remembered.save()
     return summary
+
+
+def _run_tasks(run: StageRun, pool: Executor, tasks: list[IngestTask], summary: IngestSummary,
+               remembered: SourceHashes) -> None:
+    done_bytes = 0
+    with StageProgress("ingest", len(tasks), "sources") as progress:
+        for task, outcome in zip(tasks, pool.imap(ingest_source, tasks), strict=True):
+            summary.outcomes.append(outcome)
+            if outcome.status == "waiting":
+                # Hashed while it changed: that hash belongs to no content that stays.
+                remembered.forget(task.source)
+            for table, n in outcome.rows.items():
+                run.wrote(table, n)
+            done_bytes += outcome.size
+            rate = done_bytes / 1e6 / max(progress.elapsed_s, 1e-9)
+            progress.advance(detail=f"{summary_messages(summary):,} messages, "
+                                    f"{rate:.1f} MB/s")
+        summary.seconds = progress.elapsed_s
+
+
+def _skipped(source: Source, sha256: str, size: int, reason: str) -> SourceOutcome:
+    return SourceOutcome(str(source.path), file_id_of(sha256), source.format.value, "skipped",
+                         reason, size=size)
+
+
+def _supersede_skipped(warehouse: Warehouse, emptied: list[tuple[int, tuple[str, ...]]],
+                       summary: IngestSummary) -> None:
+    """Remove what was read before at the path of a skipped source, whose new content is in
+    ``raw_files`` under another name already."""
+    for index, supersedes in emptied:
+        dates: set[dt.date] = set()
+        for old in supersedes:
+            dates.update(remove_superseded(warehouse, old))
+        summary.outcomes[index] = dataclasses.replace(
+            summary.outcomes[index], superseded=supersedes, dates=tuple(sorted(dates)))

@@ -9,6 +9,12 @@ hashed again. The status-change time cannot be set from user space (``touch``, `
 ``rsync -t`` set only the modification time), so a file rewritten in place with its old size
 and modification time still misses the cache.
 
+The key is taken before the hash is computed; a file that grows while it is hashed gets an entry
+that pairs its old stat with a hash of neither content. That entry can never be hit again (the
+file no longer stats that way), and the ingest stage, which finds the change when it stats the
+source after reading it, drops it (:meth:`SourceHashes.forget`). Sources still in their quiet
+period are not hashed at all.
+
 The cache is an optimisation only: deleting it costs one full hashing pass, nothing else. It is
 written atomically (``cache/source_hashes.parquet`` under the warehouse root) by the ingest
 stage, which holds the warehouse lock.
@@ -67,6 +73,11 @@ class SourceHashes:
     def put(self, source: Source, key: str, sha256: str) -> None:
         if key and self._known.get(str(source.path)) != (key, sha256):
             self._known[str(source.path)] = (key, sha256)
+            self._changed = True
+
+    def forget(self, source: Source) -> None:
+        """Drop the entry of ``source``: it was hashed while its files changed."""
+        if self._known.pop(str(source.path), None) is not None:
             self._changed = True
 
     def save(self) -> None:

@@ -31,6 +31,7 @@ from warehouse.tables import PARTITION_COLUMN, TableSpec, table_spec
 
 CONFIG_FILE = "awh.toml"
 PARTITION_FILE = "part-0.parquet"
+SOURCE_LEDGER = "raw_files"  # the per-source table whose row marks a source as ingested
 _PARQUET_OPTIONS = {"compression": "zstd", "write_statistics": True}
 
 
@@ -250,11 +251,29 @@ class Warehouse:
         atomic_write_with(path, lambda tmp: pq.write_table(conformed, tmp, **_PARQUET_OPTIONS))
         return path
 
-    def remove_source(self, file_id: str) -> int:
-        """Delete every file of source ``file_id`` from every per-source table; return the count."""
-        removed = 0
+    def source_files(self, file_id: str) -> list[tuple[str, dt.date, Path]]:
+        """(table, partition date, path) of every file of source ``file_id`` in every
+        per-source table and every date partition; ``raw_files`` last (see
+        :meth:`remove_source`)."""
+        files = []
         for path in self.lake_dir.glob(f"*/{PARTITION_COLUMN}=*/{file_id}.parquet"):
-            path.unlink()
+            date = parse_partition_name(path.parent.name)
+            if date is not None:
+                files.append((path.parent.parent.name, date, path))
+        return sorted(files, key=lambda f: (f[0] == SOURCE_LEDGER, f[0], f[1]))
+
+    def remove_source(self, file_id: str) -> int:
+        """Delete every file of source ``file_id`` from every per-source table, in every
+        partition; return the count.
+
+        Each file goes with one ``unlink`` (a reader sees it whole or not at all, and one
+        that has it open reads on). The source's ``raw_files`` row goes last: that row is what
+        marks a source as ingested, so a crash part-way leaves a source without its row, which
+        the next ingest of its path reads again or supersedes, removing what is left.
+        """
+        removed = 0
+        for _table, _date, path in self.source_files(file_id):
+            path.unlink(missing_ok=True)
             removed += 1
         return removed
 

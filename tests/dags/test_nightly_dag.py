@@ -65,7 +65,7 @@ def test_dag_test_writes_what_awh_nightly_writes(tmp_path: Path) -> None:
     simulate(SimulationParams(out=logs, days=1, start_date=DAY, seed=21, people_per_day=40,
                               sweeps=False))
     config = tmp_path / "awh.toml"
-    config.write_text("[models]\ngibbs_iterations = 50\n")
+    config.write_text("[models]\ngibbs_iterations = 50\n[ingest]\nquiet_period_s = 0\n")
     roots = {}
     for name in ("cli", "airflow"):
         roots[name] = tmp_path / name

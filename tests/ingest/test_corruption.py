@@ -151,7 +151,8 @@ def test_whole_suite_through_the_cli(tmp_path: Path, intact, warehouse: Warehous
     folder = logs.write_rosbag2(inbox / "bag")
     (folder / "metadata.yaml").unlink()
     logs.write_rosbag1(inbox / "custom.bag", custom=True)
-    result = run_awh("ingest", str(inbox), "--workers", "2", warehouse=warehouse.root)
+    result = run_awh("ingest", str(inbox), "--workers", "2",
+                     "--quiet-period", "0", warehouse=warehouse.root)
     assert result.returncode == 1
     assert "Traceback" not in result.stderr
     assert result.stderr.strip().splitlines()[-1].startswith("awh: error: 3 of 6 sources failed")

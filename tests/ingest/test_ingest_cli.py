@@ -37,19 +37,22 @@ def test_count_matches_and_duplicates_are_skipped(tmp_path: Path, warehouse: War
     logs_dir.mkdir()
     first = logs.write_mcap_ros2(logs_dir / "a.mcap")
     second = logs.write_mcap_ros2(logs_dir / "b.mcap", chunk_size=100_000)
-    result = run_awh("ingest", str(logs_dir), "-j", "2", warehouse=warehouse.root, check=True)
+    result = run_awh("ingest", str(logs_dir), "-j", "2",
+                     "--quiet-period", "0", warehouse=warehouse.root, check=True)
     assert "ingested 2 sources (2 ok)" in result.stdout
     [row] = _sql(warehouse, "SELECT count(*) AS n FROM skeleton_joints")
     assert row["n"] == _independent_joint_count([first, second])
 
     shutil.copy(first, tmp_path / "renamed.mcap")
-    again = run_awh("ingest", str(tmp_path / "renamed.mcap"), warehouse=warehouse.root,
+    again = run_awh("ingest", str(tmp_path / "renamed.mcap"),
+                    "--quiet-period", "0", warehouse=warehouse.root,
                     check=True)
     assert "skipped" in again.stdout and "already ingested as" in again.stdout
     [row] = _sql(warehouse, "SELECT count(*) AS n FROM skeleton_joints")
     assert row["n"] == _independent_joint_count([first, second])
 
-    forced = run_awh("ingest", str(first), "--force", warehouse=warehouse.root, check=True)
+    forced = run_awh("ingest", str(first), "--force",
+                     "--quiet-period", "0", warehouse=warehouse.root, check=True)
     assert "1 ok" in forced.stdout
     [row] = _sql(warehouse, "SELECT count(*) AS n, count(DISTINCT file_id) AS files "
                             "FROM skeleton_joints")
@@ -69,7 +72,8 @@ def test_worker_count_does_not_change_the_tables(tmp_path: Path) -> None:
     for workers in ("1", "2"):
         root = tmp_path / f"wh{workers}"
         run_awh("init", warehouse=root, check=True)
-        run_awh("ingest", str(logs_dir), "-j", workers, warehouse=root, check=True)
+        run_awh("ingest", str(logs_dir), "-j", workers,
+                "--quiet-period", "0", warehouse=root, check=True)
         wh = Warehouse(root)
         contents.append({
             table: sorted(p.name for date in wh.partitions(table)

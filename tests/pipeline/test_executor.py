@@ -62,7 +62,7 @@ def test_dask_local_cluster_writes_what_the_local_executor_writes(tmp_path: Path
                           ("dask", ["--executor", "dask", "-j", "2"])):
         root = tmp_path / name
         run_awh("init", warehouse=root, check=True)
-        run_awh("ingest", str(logs), *options, warehouse=root, check=True)
+        run_awh("ingest", str(logs), "--quiet-period", "0", *options, warehouse=root, check=True)
         run_awh("objects", "import", str(logs / "ground_truth" / "key_objects.yaml"),
                 "--date", DAY.isoformat(), warehouse=root, check=True)
         run_awh("transform", "--date", DAY.isoformat(), *options, warehouse=root, check=True)

@@ -43,7 +43,8 @@ def root(tmp_path_factory) -> Path:
                                                                     gibbs_iterations=30))
     (base / "awh.toml").write_text(to_toml(config))
     wh = base / "wh"
-    for args in (["init", "--config", str(base / "awh.toml")], ["ingest", str(logs)],
+    for args in (["init", "--config", str(base / "awh.toml")],
+                 ["ingest", str(logs), "--quiet-period", "0"],
                  ["objects", "import", str(logs / "ground_truth" / "key_objects.yaml"),
                   "--date", DAYS[0].isoformat()],
                  *[["transform", "--date", d.isoformat(), "-j", "1"] for d in DAYS]):

@@ -21,7 +21,8 @@ START = dt.date(2026, 12, 7)
 NIGHT_TABLES = ("observations", "poses", "documents", "qsr_intervals", "interval_edges",
                 "codeword_counts", "codebook", "model_runs", "topic_words", "document_topics",
                 "activities")
-CONFIG = "[models]\ngibbs_iterations = 100\n"
+# The simulated logs are complete when written: no quiet period to wait for.
+CONFIG = "[models]\ngibbs_iterations = 100\n[ingest]\nquiet_period_s = 0\n"
 
 
 def _day(k: int) -> str:

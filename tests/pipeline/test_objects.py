@@ -39,7 +39,7 @@ def learned(logs: Path, tmp_path_factory) -> tuple[Warehouse, str]:
     config = root.parent / "awh.toml"
     config.write_text('[objects]\nsource = "learned"\nmin_support = 5\n', encoding="utf-8")
     run_awh("init", "--config", str(config), warehouse=root, check=True)
-    run_awh("ingest", str(logs), warehouse=root, check=True)
+    run_awh("ingest", str(logs), "--quiet-period", "0", warehouse=root, check=True)
     result = run_awh("objects", "--date", DAY.isoformat(), "--evaluate",
                      str(logs / "ground_truth" / "key_objects.yaml"), warehouse=root, check=True)
     return Warehouse(root), result.stdout

@@ -44,9 +44,10 @@ def test_ingest_rereads_a_changed_file_and_skips_an_unchanged_one(
     inbox = tmp_path / "inbox"
     inbox.mkdir()
     first = logs.write_mcap_ros2(inbox / "a.mcap")
-    run_awh("ingest", str(inbox), warehouse=warehouse.root, check=True)
+    run_awh("ingest", str(inbox), "--quiet-period", "0", warehouse=warehouse.root, check=True)
     assert (warehouse.root / "cache" / "source_hashes.parquet").is_file()
-    again = run_awh("ingest", str(inbox), warehouse=warehouse.root, check=True)
+    again = run_awh("ingest", str(inbox),
+                    "--quiet-period", "0", warehouse=warehouse.root, check=True)
     assert "already ingested" in again.stdout
 
     # New content under the old name and modification time must be read as a new source.
@@ -54,8 +55,10 @@ def test_ingest_rereads_a_changed_file_and_skips_an_unchanged_one(
     logs.write_mcap_ros2(tmp_path / "other.mcap", chunk_size=100_000)
     (tmp_path / "other.mcap").replace(first)
     os.utime(first, ns=(mtime, mtime))
-    changed = run_awh("ingest", str(inbox), warehouse=warehouse.root, check=True)
-    assert "1 ok" in changed.stdout
+    changed = run_awh("ingest", str(inbox),
+                      "--quiet-period", "0", warehouse=warehouse.root, check=True)
+    assert "1 ok" in changed.stdout and "superseded" in changed.stdout
+    # The new content at the old path replaced the old content's rows: one source remains.
     rows = json.loads(run_awh("sql", "SELECT count(DISTINCT sha256) AS n FROM raw_files",
                               "--format", "json", warehouse=warehouse.root, check=True).stdout)
-    assert rows == [{"n": 2}]
+    assert rows == [{"n": 1}]

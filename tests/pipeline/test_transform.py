@@ -29,7 +29,7 @@ def _simulated(root: Path, fmt: str) -> Path:
 
 def _warehouse(root: Path, logs: Path) -> Warehouse:
     run_awh("init", warehouse=root, check=True)
-    run_awh("ingest", str(logs), warehouse=root, check=True)
+    run_awh("ingest", str(logs), "--quiet-period", "0", warehouse=root, check=True)
     run_awh("objects", "import", str(logs / "ground_truth" / "key_objects.yaml"), "--date",
             "2026-12-01", warehouse=root, check=True)
     run_awh("transform", "--date", DAY.isoformat(), warehouse=root, check=True)
@@ -118,7 +118,7 @@ def test_tf_tree_and_robot_formula_agree(logs, mcap_warehouse: Warehouse,
 def test_missing_key_objects_is_a_clear_error(logs, tmp_path: Path) -> None:
     root = tmp_path / "wh"
     run_awh("init", warehouse=root, check=True)
-    run_awh("ingest", str(logs["mcap"]), warehouse=root, check=True)
+    run_awh("ingest", str(logs["mcap"]), "--quiet-period", "0", warehouse=root, check=True)
     result = run_awh("transform", "--date", DAY.isoformat(), warehouse=root)
     assert result.returncode == 1
     assert "no manual key objects" in result.stderr and "awh objects import" in result.stderr

@@ -46,6 +46,7 @@ def two_nights(tmp_path_factory) -> Warehouse:
             START.isoformat(), warehouse=root, check=True)
     for night in NIGHTS:
         run_awh("nightly", "--date", night.isoformat(), "--inbox", str(logs), "--workers", "1",
+                "--quiet-period", "0",
                 warehouse=root, check=True)
     return Warehouse(root)
 
