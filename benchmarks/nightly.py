@@ -1,19 +1,25 @@
 """The nightly cost curve: 30 simulated days at constant volume, one `awh nightly` each.
 
-Each day's log is moved into the inbox before its night, as a robot would upload it, and the
-night runs as its own process so that its peak memory can be read. The issue's goal: night 30
+The logs are a real deployment's (``--layout deployment``, the default): a recording a day from
+the morning sweep past local midnight in ``--time-zone``, split every 10 minutes, /tf_static
+once per recording, so every night reads transforms across its edges and the static ones from
+the recording's first file. Before each night, the files recorded by two hours after its local
+midnight are moved into the inbox, as a robot would upload them, and the night runs as its own
+process so that its peak memory can be read. The issue's goal: night 30
 takes at most 1.3 times night 1, and peak memory stays flat (work grows with the day, not with
 the history). Prints every night (wall and CPU seconds, peak memory), the seconds of each
 stage from the run ledger, and the ratios, also as medians of the first and last five nights
 (single nights are noisy on a shared machine); asserts nothing. The inbox keeps every earlier
 day's file, as an inbox nobody empties would.
 
-    python -m benchmarks.nightly [--days 30] [--keep DIR]
+    python -m benchmarks.nightly [--days 30] [--layout deployment|daily] [--time-zone Z]
+                                 [--keep DIR]
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import datetime as dt
 import resource
 import shutil
@@ -24,6 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from pipeline.day_inputs import local_midnight_ns
 from pipeline.nightly import STAGES
 from simulate.api import SimulationParams, simulate
 from warehouse.ledger import RunLedger
@@ -41,6 +48,8 @@ sys.exit(status)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--days", type=int, default=30)
+    parser.add_argument("--layout", choices=("deployment", "daily"), default="deployment")
+    parser.add_argument("--time-zone", default="America/New_York")
     parser.add_argument("--keep", type=Path, metavar="DIR",
                         help="work in DIR (new or empty) and keep the logs and the warehouse")
     args = parser.parse_args()
@@ -49,20 +58,27 @@ def main() -> None:
         root.mkdir(parents=True, exist_ok=True)
         logs, inbox, warehouse = root / "logs", root / "inbox", root / "wh"
         start = time.perf_counter()
-        simulate(SimulationParams(out=logs, days=args.days, start_date=START, sweeps=False))
-        print(f"simulated {args.days} days in {time.perf_counter() - start:.0f} s")
+        simulate(SimulationParams(out=logs, days=args.days, start_date=START, sweeps=False,
+                                  layout=args.layout, time_zone=args.time_zone))
+        print(f"simulated {args.days} days ({args.layout}, {args.time_zone}) in "
+              f"{time.perf_counter() - start:.0f} s")
         inbox.mkdir()
         awh = [sys.executable, "-m", "pipeline.cli", "--warehouse", str(warehouse)]
-        subprocess.run([*awh, "init"], check=True, capture_output=True)
+        config = root / "awh.toml"
+        config.write_text(f'[warehouse]\ntime_zone = "{args.time_zone}"\n')
+        subprocess.run([*awh, "init", "--config", str(config)], check=True, capture_output=True)
         subprocess.run([*awh, "objects", "import", str(logs / "ground_truth" /
                                                       "key_objects.yaml"),
                         "--date", START.isoformat()], check=True, capture_output=True)
         print(f"{'night':<12} {'seconds':>8} {'cpu s':>7} {'peak MiB':>9}")
         nights = []
+        pending = _recorded_files(logs)
         for k in range(args.days):
             date = START + dt.timedelta(days=k)
-            for path in sorted((logs / "robot_1" / date.isoformat()).iterdir()):
+            due = local_midnight_ns(date + dt.timedelta(days=1), args.time_zone) + 2 * 3600e9
+            for path in sorted(p for p, first in pending.items() if first < due):
                 shutil.move(str(path), inbox / path.name)
+                del pending[path]
             begin, cpu_begin = time.perf_counter(), _children_cpu()
             result = subprocess.run([sys.executable, "-c", NIGHT, "--warehouse", str(warehouse),
                                      "nightly", "--date", date.isoformat(), "--inbox",
@@ -79,6 +95,18 @@ def main() -> None:
             print(f"{date!s:<12} {seconds:8.1f} {cpu:7.1f} {rss:9.0f}")
         _print_stages(warehouse, [night[0] for night in nights])
         _print_ratios(nights)
+
+
+def _recorded_files(logs: Path) -> dict[Path, int]:
+    """Each log file (a rosbag2 folder counts as one) with its first log time."""
+    files: dict[Path, int] = {}
+    with open(logs / "ground_truth" / "recordings.csv", encoding="utf-8") as handle:
+        for row in csv.DictReader(handle):
+            path = logs / row["file"]
+            if (path.parent / "metadata.yaml").is_file():
+                path = path.parent
+            files[path] = min(files.get(path, int(row["first_log_ns"])), int(row["first_log_ns"]))
+    return files
 
 
 def _children_cpu() -> float:

@@ -137,46 +137,26 @@ def catalog(state: CliState) -> None:
 def ingest(state: CliState, paths: tuple[Path, ...], force: bool, quiet_period: float | None,
            workers: int, executor_kind: str, scheduler: str | None) -> None:
     """Ingest robot logs (MCAP, ROS 1 bags, rosbag2 folders, Leeds folders) under PATHS."""
+    from pipeline.cli_summaries import ingest_lines
     from pipeline.config import with_quiet_period
     from pipeline.errors import PipelineError
-    from pipeline.ingest import STATUSES, run_ingest
+    from pipeline.ingest import run_ingest
     from pipeline.workspace import open_warehouse, stage_run
 
     warehouse, config_ = open_warehouse(state.root)
     config_ = with_quiet_period(config_, quiet_period)
     spec = _executor_spec(executor_kind, workers or config_.ingest.workers, scheduler)
+    from pipeline.late_data import mark_late_data
+
     with stage_run(warehouse, "ingest") as run:
         summary = run_ingest(run, config_, list(paths), executor=spec, force=force)
-    for line in _outcome_lines(summary):
+        late = mark_late_data(warehouse, summary.touched_dates())
+    for line in ingest_lines(summary, late):
         click.echo(line)
-    counts = [f"{summary.count(s)} {s}" for s in STATUSES if summary.count(s)]
-    if summary.superseding:
-        counts.append(f"{len(summary.superseding)} superseded")
-    messages = sum(o.messages for o in summary.outcomes)
-    click.echo(f"ingested {len(summary.outcomes)} sources ({', '.join(counts) or 'none'}): "
-               f"{messages:,} messages in {summary.seconds:.1f} s")
-    for table, rows in sorted(summary.rows.items()):
-        click.echo(f"  {table:<16} {rows:>12,} rows")
     failed = summary.count("failed")
     if failed:
         raise PipelineError(f"{failed} of {len(summary.outcomes)} sources failed (listed above); "
                             "the others were ingested; fix or remove those and run again")
-
-
-def _outcome_lines(summary, skipped: bool = True) -> list[str]:
-    """One line per source that needs a word: not read as usual, waiting, or superseding;
-    ``skipped=False`` leaves out the ones already in (a night's inbox keeps its files)."""
-    lines = []
-    for outcome in summary.outcomes:
-        if outcome.status == "skipped" and not skipped and not outcome.superseded:
-            continue
-        if outcome.superseded:
-            note = f"; {outcome.error}" if outcome.error else ""
-            lines.append(f"  {outcome.status:<8} {outcome.path}: superseded "
-                         f"{', '.join(outcome.superseded)} (read before at this path){note}")
-        elif outcome.status != "ok":
-            lines.append(f"  {outcome.status:<8} {outcome.path}: {outcome.error}")
-    return lines
 
 
 @cli.command()
@@ -255,36 +235,6 @@ def transform(state: CliState, date, workers: int, executor_kind: str,
         click.echo(f"  {table:<16} {rows:>12,} rows")
 
 
-def _night_lines(night) -> list[str]:
-    stages = night.stages
-    lines = [f"night {night.date}:"]
-    if "ingest" in stages:
-        ingest = stages["ingest"]
-        extra = "".join(f", {n} {what}" for n, what in (
-            (ingest.count("partial"), "partial"), (ingest.count("failed"), "failed"),
-            (ingest.count("waiting"), "waiting"), (len(ingest.superseding), "superseded"))
-            if n)
-        lines.append(f"  ingest     {len(ingest.outcomes)} sources "
-                     f"({ingest.count('ok')} new, {ingest.count('skipped')} already in{extra})")
-        lines.extend("  " + line for line in _outcome_lines(ingest, skipped=False))
-    if "transform" in stages:
-        t = stages["transform"]
-        lines.append(f"  transform  {t.observations} observations ({t.failed_observations} "
-                     f"failed), {t.frames:,} frames, {t.codewords:,} codewords "
-                     f"({t.new_codewords:,} new)")
-    if "model" in stages:
-        m = stages["model"]
-        how = "seeded by Gibbs" if m.seeded else (f"+{len(m.added)} -{len(m.removed)} topics, "
-                                                  f"{m.new_codewords:,} new codewords")
-        lines.append(f"  model      {m.documents} documents, {m.topics} topics ({how}), "
-                     f"vocabulary {m.vocabulary:,}")
-        if m.stale_marked:
-            lines.append(f"  stale      later snapshots {', '.join(map(str, m.stale_marked))}: "
-                         f"rerun them with `awh backfill --start {m.stale_marked[0]} --end "
-                         f"{m.stale_marked[-1]}`")
-    return lines
-
-
 @cli.command()
 @click.option("--date", "date", callback=parse_date, required=True, help="The night, YYYY-MM-DD.")
 @click.option("--inbox", type=click.Path(path_type=Path), default=None,
@@ -295,6 +245,7 @@ def _night_lines(night) -> list[str]:
 def nightly(state: CliState, date, inbox: Path | None, quiet_period: float | None, workers: int,
             executor_kind: str, scheduler: str | None) -> None:
     """Every stage of one night: ingest, transform, model, activities, catalog."""
+    from pipeline.cli_summaries import night_lines
     from pipeline.config import with_quiet_period
     from pipeline.nightly import run_night
     from pipeline.workspace import open_warehouse
@@ -303,7 +254,7 @@ def nightly(state: CliState, date, inbox: Path | None, quiet_period: float | Non
     config_ = with_quiet_period(config_, quiet_period)
     night = run_night(warehouse, config_, date, inbox,
                       _executor_spec(executor_kind, workers, scheduler))
-    for line in _night_lines(night):
+    for line in night_lines(night):
         click.echo(line)
 
 
@@ -317,6 +268,7 @@ def nightly(state: CliState, date, inbox: Path | None, quiet_period: float | Non
 def backfill(state: CliState, start, end, inbox: Path | None, quiet_period: float | None,
              workers: int, executor_kind: str, scheduler: str | None) -> None:
     """Run the nights START..END in order."""
+    from pipeline.cli_summaries import night_lines
     from pipeline.config import with_quiet_period
     from pipeline.nightly import run_backfill
     from pipeline.workspace import open_warehouse
@@ -325,7 +277,7 @@ def backfill(state: CliState, start, end, inbox: Path | None, quiet_period: floa
     config_ = with_quiet_period(config_, quiet_period)
 
     def show(night) -> None:
-        for line in _night_lines(night):
+        for line in night_lines(night):
             click.echo(line)
 
     nights = run_backfill(warehouse, config_, start, end, inbox,

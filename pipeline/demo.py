@@ -21,6 +21,7 @@ from pipeline.cli import main as awh
 
 START = dt.date(2026, 12, 7)
 DAYS = 7
+TIME_ZONE = "America/New_York"
 
 ACTIVITY_SUMMARY = (
     "SELECT topic_id, any_value(topic_name) AS activity, count(*) AS documents, "
@@ -66,9 +67,14 @@ def run_demo(demo_dir: Path) -> None:
     demo_dir.mkdir(parents=True)
     logs, warehouse = demo_dir / "logs", demo_dir / "warehouse"
     w = ("--warehouse", str(warehouse))
-    _step("Simulate a robot watching a kitchen for a week", "simulate", "--out", str(logs),
-          "--days", str(DAYS), "--start-date", START.isoformat())
-    _step("Create a warehouse with the paper's parameters", *w, "init")
+    _step("Simulate a robot watching a kitchen for a week, as its recorder logs it: a recording "
+          "a day from the morning sweep past midnight, split every 10 minutes, in New York",
+          "simulate", "--out", str(logs), "--days", str(DAYS), "--start-date", START.isoformat(),
+          "--layout", "deployment", "--time-zone", TIME_ZONE, "--split-minutes", "10")
+    config = demo_dir / "awh.toml"
+    config.write_text(f'[warehouse]\ntime_zone = "{TIME_ZONE}"\n', encoding="utf-8")
+    _step("Create a warehouse with the paper's parameters, its days in New York time", *w,
+          "init", "--config", str(config))
     _step("Import the 12 manual key objects", *w, "objects", "import",
           str(logs / "ground_truth" / "key_objects.yaml"), "--date", START.isoformat())
     for day in range(DAYS):

@@ -21,6 +21,7 @@ from typing import Any
 from pipeline.config import Config
 from pipeline.errors import PipelineError
 from pipeline.executor import ExecutorSpec
+from pipeline.late_data import LateData, mark_late_data
 from pipeline.workspace import StageRun, stage_run
 from warehouse.catalog import build_catalog
 from warehouse.errors import AwhError
@@ -42,6 +43,8 @@ class NightSummary:
     date: dt.date
     stages: dict[str, Any] = field(default_factory=dict)
     rows: dict[str, int] = field(default_factory=dict)
+    late: LateData | None = None
+    """Earlier, processed dates that tonight's ingest brought data for (now stale)."""
 
 
 def inbox_of(warehouse: Warehouse, config: Config, inbox: Path | None) -> Path:
@@ -144,6 +147,13 @@ def run_night(warehouse: Warehouse, config: Config, date: dt.date, inbox: Path |
                 raise NightFailedError(date, stage, err) from err
             for table, rows in run.output_rows.items():
                 summary.rows[table] = summary.rows.get(table, 0) + rows
+            if stage == "ingest":
+                # Marked at once, so that a night that fails later still leaves the marks.
+                summary.late = mark_late_data(warehouse, summary.stages[stage].touched_dates(),
+                                              tonight=date)
+        if summary.late is not None:
+            # Tonight's snapshot grew from a stale one: it is stale as well.
+            summary.late = mark_late_data(warehouse, summary.late.dates, tonight=date)
         with stage_run(warehouse, "catalog", date, refresh_catalog=False, lock_held=True):
             build_catalog(warehouse)
     return summary

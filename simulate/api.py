@@ -92,6 +92,10 @@ class SimulationParams:
         Camera frame rate.
     log_every : int
         The logger keeps every ``log_every``-th camera frame.
+    state_period_s : float
+        Seconds between the robot-state samples (/tf, robot pose, pan-tilt) while the robot
+        stands still (1 s, as the deployed robots logged; while it moves, 0.2 s). Tests that
+        need many days cheaply raise it: the state is most of a log's messages.
     sweeps : bool
         Record the morning point-cloud sweeps (not in Leeds folders, which have no place for
         them).
@@ -120,6 +124,7 @@ class SimulationParams:
     waypoints: int = 4
     frame_rate_hz: float = 30.0
     log_every: int = 8
+    state_period_s: float = 1.0
     sweeps: bool = True
     time_zone: str = "UTC"
     layout: str = "daily"
@@ -135,6 +140,7 @@ class SimulationParams:
             ("waypoints", 3 <= self.waypoints <= 6, "between 3 and 6"),
             ("frame-rate-hz", 0 < self.frame_rate_hz <= 120, "in (0, 120]"),
             ("log-every", 1 <= self.log_every <= 300, "between 1 and 300"),
+            ("state-period-s", 0.2 <= self.state_period_s <= 60, "between 0.2 and 60"),
             ("format", self.format in FORMATS, f"one of {', '.join(FORMATS)}"),
             ("seed", 0 <= self.seed < 2**63, "a non-negative integer"),
             ("time-zone", _known_zone(self.time_zone),
@@ -307,7 +313,8 @@ def simulate(params: SimulationParams) -> SimulationSummary:
         day = simulate_day(date, seed=params.seed, people=params.people_per_day,
                            robots=params.robots, n_waypoints=params.waypoints,
                            log_period=params.log_period, sweeps=sweeps, world=world,
-                           time_zone=params.time_zone, span=span)
+                           time_zone=params.time_zone, span=span,
+                           state_period_s=params.state_period_s)
         visited += len(day.plans)
         written, recording_of = layout.write_day(day)
         files += [str(p.relative_to(out)) for p in written]

@@ -13,6 +13,7 @@ local date, and every date written (file names, ground truth) is the local date 
 from __future__ import annotations
 
 import datetime as dt
+import hashlib
 from functools import cache
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
@@ -88,6 +89,13 @@ def local_dates(ns: np.ndarray, tz: str) -> np.ndarray:
 def local_date(ns: int, tz: str) -> dt.date:
     """The local date of one stamp (nanoseconds since the epoch)."""
     return local_datetime(ns, tz).date()
+
+
+def launch_lead_ns(name: str) -> int:
+    """How long before its first message a recorder was started, ns (under a minute, to the
+    nanosecond; fixed by the recording's name, so the same run gives the same files)."""
+    digest = hashlib.blake2b(name.encode(), digest_size=8).digest()
+    return int.from_bytes(digest, "little") % 60_000_000_000
 
 
 def recording_name(robot: str, start_ns: int, tz: str) -> str:

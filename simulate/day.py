@@ -148,7 +148,7 @@ def label_visibility(world: World, n_waypoints: int, model: CameraModel = _MODEL
 def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoints: int,
                  log_period: float, sweeps: bool, world: World,
                  model: CameraModel = _MODEL, time_zone: str = "UTC",
-                 span: DaySpan = DAILY) -> DayResult:
+                 span: DaySpan = DAILY, state_period_s: float = 1.0) -> DayResult:
     """Simulate one day in memory.
 
     Parameters
@@ -169,6 +169,8 @@ def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoi
         IANA time zone: the day's schedule is in local time.
     span : DaySpan
         Which hours are simulated (:mod:`simulate.schedule`); the daily layout's by default.
+    state_period_s : float
+        Seconds between robot-state samples while the robot stands still.
 
     Returns
     -------
@@ -184,7 +186,8 @@ def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoi
     # Robots have their own random streams: planning them first changes none of the draws.
     rdays = [plan_robot_day(f"robot_{r + 1}", r, world, n_waypoints,
                             rng_for(seed, date, _STREAM_ROBOT, r), end_s=span.robot_end_s,
-                            hold_s=span.midnight_s, home_s=span.home_s)
+                            hold_s=span.midnight_s, home_s=span.home_s,
+                            state_period_s=state_period_s)
              for r in range(robots)]
     if span.midnight_s is not None:
         night = _night_visitor(rdays[0], span.midnight_s, world, model, occluders,

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from simulate.clock import recording_name
+from simulate.clock import launch_lead_ns, recording_name
 from simulate.day import DayResult
 from simulate.recorder import Recording, SplitRule
 from simulate.streams import extent, robot_streams
@@ -109,7 +109,8 @@ class DeploymentLayout:
                 start = min(int(s.log_ns[0]) for s in streams if len(s.log_ns))
                 name = recording_name(robot, start, self.time_zone)
                 recording = Recording(self.out / robot, name, self.fmt, self.rule,
-                                      {"robot": robot, "recording": name})
+                                      {"robot": robot, "recording": name},
+                                      launched_ns=start - launch_lead_ns(name))
                 self._open[robot] = recording
             recording.write(streams)
             del streams  # the day's serialised messages: free them before the next robot

@@ -105,7 +105,8 @@ class SplitRule:
         Parameters
         ----------
         first_ns : int
-            Log time of the open file's first message, ns.
+            When the open file started, ns: its first message's log time (for a recording's
+            first file, when the recorder was launched).
         payload : int
             Bytes of payload the open file holds (it holds at least one message).
         log_ns, size : int
@@ -151,10 +152,14 @@ class Recording:
     rule : SplitRule
     metadata : dict of str to str
         Stored in every file where the format has a place for it.
+    launched_ns : int, optional
+        When the recorder was started, ns (at or before the first message): the first file's
+        duration counts from then, so the splits fall at instants that line up with no
+        message, as a recorder started by hand splits.
     """
 
     def __init__(self, robot_dir: Path, name: str, fmt: str, rule: SplitRule,
-                 metadata: dict[str, str]) -> None:
+                 metadata: dict[str, str], launched_ns: int | None = None) -> None:
         self.name = name
         self.rule = rule
         self._format = FILE_FORMATS[fmt]
@@ -163,11 +168,12 @@ class Recording:
         self._metadata = metadata
         self._open: FileWriter | None = None
         self._channels: dict[str, object] = {}
-        self._first = self._last = self._payload = self._count = 0
+        self._first = self._last = self._age_from = self._payload = self._count = 0
         self._sequence = 0
         self._latched: set[str] = set()
         self.files: list[FileRecord] = []
         self._rosbag2_meta: list[dict] = []  # what each closed rosbag2 file's metadata says
+        self._launched_ns = launched_ns
 
     def write(self, streams: list[Stream]) -> None:
         """Append streams (one robot-day) in log-time order.
@@ -187,7 +193,7 @@ class Recording:
                 raise SimulateError(f"simulate: recording {self.name!r} got a message at "
                                     f"{log_ns} ns after one at {self._last} ns")
             writer = self._open
-            if writer is None or self.rule.due(self._first, self._payload, log_ns, len(data)):
+            if writer is None or self.rule.due(self._age_from, self._payload, log_ns, len(data)):
                 writer = self._next_file(log_ns)
             if s.topic not in self._channels:
                 self._channels[s.topic] = writer.channel(s.topic, s.msgtype)
@@ -202,7 +208,9 @@ class Recording:
         path = self.folder / f"{self.name}_{len(self.files)}{self._format.suffix}"
         self._open = self._format.open(path, self._metadata)
         self._channels = {}
-        self._first = self._last = log_ns
+        self._first = self._last = self._age_from = log_ns
+        if not self.files and self._launched_ns is not None:
+            self._age_from = min(self._launched_ns, log_ns)
         self._payload = self._count = 0
         return self._open
 

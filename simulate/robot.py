@@ -82,7 +82,8 @@ class RobotDay:
 
 def plan_robot_day(name: str, index: int, world: World, n_waypoints: int,
                    rng: np.random.Generator, *, end_s: float = DAY_END_S,
-                   hold_s: float | None = None, home_s: float | None = None) -> RobotDay:
+                   hold_s: float | None = None, home_s: float | None = None,
+                   state_period_s: float = 1.0) -> RobotDay:
     """Schedule a robot's day.
 
     Parameters
@@ -105,6 +106,8 @@ def plan_robot_day(name: str, index: int, world: World, n_waypoints: int,
     home_s : float, optional
         Drive back to the sweep pose and arrive there by this time (a deployment around the
         clock, whose next day starts with the sweep).
+    state_period_s : float
+        Seconds between state samples while static.
 
     Returns
     -------
@@ -154,17 +157,17 @@ def plan_robot_day(name: str, index: int, world: World, n_waypoints: int,
     kn = np.array(knots)
     # Unwrap yaw so a drive turns the short way.
     kn[:, 3] = np.unwrap(kn[:, 3])
-    state_t = _sample_times(kn[:, 0], sessions, views)
+    state_t = _sample_times(kn[:, 0], sessions, views, state_period_s)
     state = np.stack([np.interp(state_t, kn[:, 0], kn[:, i]) for i in range(1, 6)], -1)
     state[:, 2] = (state[:, 2] + np.pi) % (2 * np.pi) - np.pi
     return RobotDay(name, tuple(views), tuple(sessions), state_t, state)
 
 
 def _sample_times(knot_t: np.ndarray, sessions: list[Session],
-                  views: list[SweepView]) -> np.ndarray:
-    """1 Hz everywhere, 5 Hz outside static spans, and every knot itself."""
+                  views: list[SweepView], period_s: float = 1.0) -> np.ndarray:
+    """Every ``period_s`` everywhere, 5 Hz outside static spans, and every knot itself."""
     t0, t1 = float(knot_t[0]), float(knot_t[-1])
-    coarse = np.arange(np.ceil(t0), t1, 1.0)
+    coarse = np.arange(np.ceil(t0 / period_s) * period_s, t1, period_s)
     fine = np.arange(np.ceil(t0 * 5) / 5, t1, 0.2)
     static = np.zeros(len(fine), dtype=bool)
     for s in sessions:

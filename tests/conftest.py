@@ -1,4 +1,5 @@
-"""Shared fixtures: a fresh warehouse, and running the real `awh` console script."""
+"""Shared fixtures: a fresh warehouse, and running the real `awh` command line (as a console
+script in a child process, or in this process for tests that run dozens of commands)."""
 
 from __future__ import annotations
 
@@ -45,4 +46,19 @@ def run_awh(*args: str, warehouse: Path | None = None, check: bool = False,
                             cwd=PROJECT_ROOT, timeout=timeout)
     if check and result.returncode != 0:
         raise AssertionError(f"awh {' '.join(args)} failed: {result.stderr}")
+    return result
+
+
+def invoke_awh(*args: str, warehouse: Path, check: bool = True):
+    """The real `awh` command line in this process (click's runner); returns its result, whose
+    ``output`` is what it printed. For tests that run dozens of commands: a child process each
+    would spend most of the test importing."""
+    from click.testing import CliRunner
+
+    from pipeline.cli import cli
+
+    result = CliRunner().invoke(cli, ["--warehouse", str(warehouse), *args],
+                                catch_exceptions=False)
+    if check and result.exit_code != 0:
+        raise AssertionError(f"awh {' '.join(args)} failed: {result.output}")
     return result

@@ -22,7 +22,7 @@ from mcap.writer import CompressionType, Writer
 from simulate.api import SimulationParams, simulate
 from warehouse.lake import Warehouse
 
-from ..conftest import run_awh
+from ..conftest import invoke_awh
 
 DAY = dt.date(2026, 12, 7)
 SKELETON_TOPIC = "/skeleton_data/incremental"
@@ -34,32 +34,31 @@ def split_mcap(source: Path, folder: Path, every_s: float, offset_s: float) -> l
     registered again in each piece, as a recorder does; latched messages are not repeated)."""
     folder.mkdir(parents=True, exist_ok=True)
     with open(source, "rb") as handle:
-        items = [(schema, channel, message) for schema, channel, message
-                 in make_reader(handle).iter_messages(log_time_order=True)]
+        items = list(make_reader(handle).iter_messages(log_time_order=True))
     first = items[0][2].log_time
-    cut_ns = int(offset_s * 1e9)
-    paths: list[Path] = []
-    writer, ids, handle = None, {}, None
-    for schema, channel, message in items:
-        piece = 0 if message.log_time - first < cut_ns else 1 + int(
-            (message.log_time - first - cut_ns) // int(every_s * 1e9))
-        if piece >= len(paths):
-            if writer is not None:
-                writer.finish()
-                handle.close()
-            paths.append(folder / f"{source.stem}_{len(paths)}.mcap")
-            handle = open(paths[-1], "wb")
+    cut_ns, every_ns = int(offset_s * 1e9), int(every_s * 1e9)
+    pieces: dict[int, list] = {}
+    for item in items:
+        since = item[2].log_time - first
+        pieces.setdefault(0 if since < cut_ns else 1 + (since - cut_ns) // every_ns,
+                          []).append(item)
+    paths = []
+    for index, piece in enumerate(pieces[k] for k in sorted(pieces)):
+        paths.append(folder / f"{source.stem}_{index}.mcap")
+        with open(paths[-1], "wb") as handle:
             writer = Writer(handle, compression=CompressionType.ZSTD)
             writer.start(profile="ros2", library="test-split")
-            ids = {}
-        if channel.id not in ids:
-            schema_id = writer.register_schema(schema.name, schema.encoding, schema.data)
-            ids[channel.id] = writer.register_channel(channel.topic, channel.message_encoding,
-                                                      schema_id, channel.metadata)
-        writer.add_message(ids[channel.id], log_time=message.log_time, data=message.data,
-                           publish_time=message.publish_time, sequence=message.sequence)
-    writer.finish()
-    handle.close()
+            ids: dict[int, int] = {}
+            for schema, channel, message in piece:
+                if channel.id not in ids:
+                    schema_id = writer.register_schema(schema.name, schema.encoding,
+                                                       schema.data)
+                    ids[channel.id] = writer.register_channel(
+                        channel.topic, channel.message_encoding, schema_id, channel.metadata)
+                writer.add_message(ids[channel.id], log_time=message.log_time,
+                                   data=message.data, publish_time=message.publish_time,
+                                   sequence=message.sequence)
+            writer.finish()
     return paths
 
 
@@ -75,20 +74,20 @@ def _count_topic(paths: list[Path], topic: str) -> int:
 def logs(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("sim") / "logs"
     simulate(SimulationParams(out=out, days=1, start_date=DAY, seed=5, people_per_day=30,
-                              sweeps=False))
+                              sweeps=False, state_period_s=5.0))
     return out
 
 
 def _warehouse(root: Path, inbox: Path, objects: Path, time_zone: str) -> Warehouse:
     config = root.parent / f"{root.name}.toml"
-    config.write_text(f'[warehouse]\ntime_zone = "{time_zone}"\n')
-    run_awh("init", "--config", str(config), warehouse=root, check=True)
-    run_awh("ingest", str(inbox), warehouse=root, check=True)
-    run_awh("objects", "import", str(objects), "--date", "2026-12-01", warehouse=root,
+    config.write_text(f'[warehouse]\ntime_zone = "{time_zone}"\n[ingest]\nworkers = 1\n')
+    invoke_awh("init", "--config", str(config), warehouse=root, check=True)
+    invoke_awh("ingest", "--quiet-period", "0", str(inbox), warehouse=root, check=True)
+    invoke_awh("objects", "import", str(objects), "--date", "2026-12-01", warehouse=root,
             check=True)
     warehouse = Warehouse(root)
     for date in warehouse.partitions("skeleton_joints"):
-        run_awh("transform", "--date", date.isoformat(), warehouse=root, check=True)
+        invoke_awh("transform", "--date", date.isoformat(), warehouse=root, check=True)
     return warehouse
 
 
@@ -170,8 +169,8 @@ def test_sql_reads_times_in_the_warehouse_zone(warehouses) -> None:
     first_ns = min(observations["start_ns"].to_pylist())
     local = dt.datetime.fromtimestamp(first_ns / 1e9, dt.UTC).astimezone(
         dt.timezone(dt.timedelta(hours=9)))
-    result = run_awh("sql", "SELECT hour(min(start_time)) AS h, min(start_time)::DATE AS d "
+    result = invoke_awh("sql", "SELECT hour(min(start_time)) AS h, min(start_time)::DATE AS d "
                      "FROM observations WHERE date = DATE '2026-12-08'", "--format", "csv",
                      warehouse=tokyo.root, check=True)
-    assert result.stdout.splitlines()[1] == f"{local.hour},{local.date()}"
+    assert result.output.splitlines()[1] == f"{local.hour},{local.date()}"
     assert local.date() == DAY + dt.timedelta(days=1)

@@ -25,7 +25,7 @@ from ingest.arrivals import (
     is_temporary_name,
     quiet_wait_reason,
 )
-from pipeline.cli import _night_lines
+from pipeline.cli_summaries import night_lines
 from pipeline.config import Config, to_toml, with_quiet_period
 from pipeline.errors import ConfigError
 from pipeline.executor import ExecutorSpec
@@ -183,7 +183,7 @@ def test_temporary_names_wait_and_are_read_once_renamed(tmp_path: Path,
         for name in ("a.mcap.part", "b.mcap.active", ".c.mcap.Xy12ab", "bag.partial")}
     assert warehouse.partitions("raw_files") == [] and summary.touched_dates() == ()
     # A night's summary lists them, one line each.
-    lines = _night_lines(NightSummary(DAY, {"ingest": summary}))
+    lines = night_lines(NightSummary(DAY, {"ingest": summary}))
     assert "(0 new, 0 already in, 4 waiting)" in lines[1]
     assert sum(line.strip().startswith("waiting") for line in lines) == 4
 

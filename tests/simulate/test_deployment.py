@@ -286,9 +286,12 @@ def test_time_splits_at_the_age_of_the_files_first_message(london: tuple) -> Non
     (files,) = recordings.values()
     limit = round(37.3 * MINUTE)
     assert len(files) >= 20
-    for f, nxt in itertools.pairwise(files):
+    for k, (f, nxt) in enumerate(itertools.pairwise(files)):
         assert f.last_ns - f.first_ns < limit
-        assert nxt.first_ns - f.first_ns >= limit
+        # The first file's age counts from when the recorder was started, under a minute
+        # before its first message.
+        assert nxt.first_ns - f.first_ns >= (limit - MINUTE if k == 0 else limit)
+    assert files[1].first_ns - files[0].first_ns < limit
     # The splits fall where the rule puts them, not on whole minutes.
     assert any(f.first_ns % MINUTE for f in files[1:])
 
