@@ -26,13 +26,15 @@ from ingest.arrivals import (
     quiet_wait_reason,
 )
 from pipeline.cli_summaries import night_lines
-from pipeline.config import Config, to_toml, with_quiet_period
+from pipeline.config import Config, config_from_dict, to_toml, with_quiet_period
 from pipeline.errors import ConfigError
 from pipeline.executor import ExecutorSpec
 from pipeline.ingest import IngestSummary, run_ingest
 from pipeline.ingest_worker import SourceOutcome
-from pipeline.nightly import NightSummary
+from pipeline.nightly import NightFailedError, NightSummary, run_night
+from pipeline.objects import import_manual_objects
 from pipeline.workspace import stage_run
+from simulate.api import SimulationParams, simulate
 from warehouse.lake import Warehouse
 
 from ..conftest import run_awh
@@ -317,6 +319,52 @@ def test_a_file_copied_in_pieces_while_ingest_runs_is_read_once_whole(
     # superseding it.
     assert {"waiting", "partial"} <= set(statuses) and statuses[-1] in ("ok", "skipped")
     assert len(superseded) >= 1
+    _assert_exactly_once(warehouse, recording, path)
+
+
+def test_a_file_copied_in_pieces_while_nights_run_is_read_once_whole(
+        tmp_path: Path, warehouse: Warehouse) -> None:
+    logs_dir = tmp_path / "logs"
+    simulate(SimulationParams(out=logs_dir, days=1, start_date=DAY, seed=2, people_per_day=20,
+                              sweeps=False, state_period_s=5.0))
+    (recording,) = logs_dir.rglob("*.mcap")
+    inbox = tmp_path / "inbox"
+    inbox.mkdir()
+    path = inbox / "a.mcap"
+    objects = tmp_path / "objects.yaml"  # one key object: one topic, which two people can seed
+    objects.write_text("- {name: sink, x: 1.0, y: 2.0, z: 0.9}\n")
+    with stage_run(warehouse, "objects_import", DAY, refresh_catalog=False) as run:
+        import_manual_objects(run, objects, DAY)
+    config = config_from_dict({"ingest": {"quiet_period_s": 1.0, "workers": 1},
+                               "models": {"gibbs_iterations": 20}})
+    data = recording.read_bytes()
+    pieces = 6
+    step = -(-len(data) // pieces)
+
+    def copy() -> None:
+        with open(path, "wb") as out:
+            for k in range(pieces):
+                out.write(data[k * step:(k + 1) * step])
+                out.flush()
+                time.sleep(3.0 if k == pieces // 2 - 1 else 0.8)
+
+    writer = threading.Thread(target=copy)
+    writer.start()
+    statuses, nights_during_copy = [], 0
+    for _ in range(40):
+        done = not writer.is_alive()
+        nights_during_copy += not done
+        try:
+            night = run_night(warehouse, config, DAY, inbox, ExecutorSpec(workers=1))
+            statuses += [o.status for o in night.stages["ingest"].outcomes]
+        except NightFailedError as err:
+            # Until a whole observation has arrived, the day has nothing to learn from.
+            assert err.stage in ("transform", "model"), err
+        if done:
+            break
+        time.sleep(0.5)
+    writer.join()
+    assert nights_during_copy >= 1 and statuses[-1] in ("ok", "skipped")
     _assert_exactly_once(warehouse, recording, path)
 
 

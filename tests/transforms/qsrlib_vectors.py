@@ -1,8 +1,7 @@
 """Readers of QSRlib's own test vectors (DESIGN §8).
 
-The vectors live beside the project, in ``../shared/qsrlib-vectors`` (see its README); they are
-data, not copied into the project. Tests that need them are skipped, with the reason, where the
-folder is absent.
+The vectors are QSRlib's own files, copied with their licence into ``qsrlib-vectors/`` beside
+this module (see its README), so that every checkout runs these tests.
 """
 
 from __future__ import annotations
@@ -15,13 +14,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-VECTORS = Path(__file__).resolve().parents[2].parent / "shared" / "qsrlib-vectors"
+VECTORS = Path(__file__).resolve().parent / "qsrlib-vectors"
 
 
 def _require(name: str) -> Path:
     path = VECTORS / name
     if not path.is_file():
-        pytest.skip(f"QSRlib test vectors not found: {path} is missing (see DESIGN §8)")
+        pytest.fail(f"QSRlib test vector {path} is missing: restore tests/transforms/"
+                    "qsrlib-vectors from the repository (see its README)")
     return path
 
 
