@@ -177,9 +177,10 @@ def write_mcap_ros2(path: Path, chunk_size: int = 4096) -> Path:
     return path
 
 
-def rewrite_mcap(source: Path, path: Path, **options) -> Path:
+def rewrite_mcap(source: Path, path: Path, shift_ns: int = 0, **options) -> Path:
     """``source``'s schemas, channels and messages written again with mcap's writer and
-    ``options`` (``use_chunking=False``, ``index_types=IndexType.NONE``, a compression...)."""
+    ``options`` (``use_chunking=False``, ``index_types=IndexType.NONE``, a compression...),
+    every log and publish time ``shift_ns`` later."""
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
@@ -197,8 +198,9 @@ def rewrite_mcap(source: Path, path: Path, **options) -> Path:
                 channels[record.id] = writer.register_channel(
                     record.topic, record.message_encoding, schemas[record.schema_id])
             elif isinstance(record, Message):
-                writer.add_message(channels[record.channel_id], log_time=record.log_time,
-                                   data=record.data, publish_time=record.publish_time)
+                writer.add_message(channels[record.channel_id],
+                                   log_time=record.log_time + shift_ns, data=record.data,
+                                   publish_time=record.publish_time + shift_ns)
         writer.finish()
     return path
 

@@ -55,29 +55,26 @@ def recording(tmp_path_factory) -> Path:
 def _shifted_copy(source: Path, path: Path, days: int) -> Path:
     """``source`` written again with every log time ``days`` later: a recording of another
     day (rows in another date partition)."""
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
-    from mcap.writer import Writer
+    return logs.rewrite_mcap(source, path, shift_ns=days * 86_400 * 10**9, chunk_size=2048)
 
-    shift = days * 86_400 * 10**9
-    with open(source, "rb") as stream:
-        records = list(StreamReader(stream).records)
-    with open(path, "wb") as stream:
-        writer = Writer(stream, chunk_size=2048)
-        writer.start(profile="ros2", library="awh-tests")
-        schemas, channels = {}, {}
-        for record in records:
-            if isinstance(record, Schema) and record.id not in schemas:
-                schemas[record.id] = writer.register_schema(record.name, record.encoding,
-                                                            record.data)
-            elif isinstance(record, Channel) and record.id not in channels:
-                channels[record.id] = writer.register_channel(
-                    record.topic, record.message_encoding, schemas[record.schema_id])
-            elif isinstance(record, Message):
-                writer.add_message(channels[record.channel_id], log_time=record.log_time + shift,
-                                   data=record.data, publish_time=record.publish_time + shift)
-        writer.finish()
-    return path
+
+def _copy_in_pieces(source: Path, path: Path, pieces: int, pause_s: float,
+                    stall_s: float) -> threading.Thread:
+    """Start copying ``source`` to ``path`` in ``pieces`` writes, ``pause_s`` apart and
+    ``stall_s`` after the middle one, in a thread (returned, started)."""
+    data = source.read_bytes()
+    step = -(-len(data) // pieces)
+
+    def copy() -> None:
+        with open(path, "wb") as out:
+            for k in range(pieces):
+                out.write(data[k * step:(k + 1) * step])
+                out.flush()
+                time.sleep(stall_s if k == pieces // 2 - 1 else pause_s)
+
+    writer = threading.Thread(target=copy)
+    writer.start()
+    return writer
 
 
 def _age(path: Path, seconds: float = HOUR_AGO_S) -> None:
@@ -289,20 +286,8 @@ def test_a_file_copied_in_pieces_while_ingest_runs_is_read_once_whole(
     inbox = tmp_path / "inbox"
     inbox.mkdir()
     path = inbox / "a.mcap"
-    data = recording.read_bytes()
-    pieces = 8
-    step = -(-len(data) // pieces)
-
-    def copy() -> None:
-        with open(path, "wb") as out:
-            for k in range(pieces):
-                out.write(data[k * step:(k + 1) * step])
-                out.flush()
-                # Half-way the copy stalls for longer than the quiet period: that half is read.
-                time.sleep(2.5 if k == pieces // 2 - 1 else 0.1)
-
-    writer = threading.Thread(target=copy)
-    writer.start()
+    # Half-way the copy stalls for longer than the quiet period: that half is read.
+    writer = _copy_in_pieces(recording, path, pieces=8, pause_s=0.1, stall_s=2.5)
     statuses, superseded = [], []
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -337,19 +322,7 @@ def test_a_file_copied_in_pieces_while_nights_run_is_read_once_whole(
         import_manual_objects(run, objects, DAY)
     config = config_from_dict({"ingest": {"quiet_period_s": 1.0, "workers": 1},
                                "models": {"gibbs_iterations": 20}})
-    data = recording.read_bytes()
-    pieces = 6
-    step = -(-len(data) // pieces)
-
-    def copy() -> None:
-        with open(path, "wb") as out:
-            for k in range(pieces):
-                out.write(data[k * step:(k + 1) * step])
-                out.flush()
-                time.sleep(3.0 if k == pieces // 2 - 1 else 0.8)
-
-    writer = threading.Thread(target=copy)
-    writer.start()
+    writer = _copy_in_pieces(recording, path, pieces=6, pause_s=0.8, stall_s=3.0)
     statuses, nights_during_copy = [], 0
     for _ in range(40):
         done = not writer.is_alive()
