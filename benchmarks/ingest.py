@@ -1,4 +1,6 @@
-"""Ingest speed on an MCAP of 100,000 skeleton messages, side by side in one run.
+"""Ingest speed, side by side in one run, on two kinds of log.
+
+Skeletons only: an MCAP of 100,000 skeleton messages.
 
 - bare iteration with the mcap reader (records read, nothing decoded): the floor;
 - rosbags' generic CDR deserializer, one message at a time;
@@ -6,9 +8,17 @@
 - ``awh ingest`` end to end on one core: read, decode, Parquet written.
 
 Goals (issue 4): at least 60,000 skeleton messages per second per core, and ``awh ingest`` no
-slower than 1.5 times the bare iteration. Prints medians over repeats; asserts nothing.
+slower than 1.5 times the bare iteration.
 
-    python -m benchmarks.ingest [--messages 100000] [--repeats 3]
+Every topic (``--simulated-days N``, 2 by default): the simulator's deployment logs of N days,
+split every 10 minutes, whose messages are mostly transforms, robot poses and pan-tilt joint
+states at the logger's rates, beside the skeletons, clouds and their sweeps. Bare iteration of
+the same files, rosbags' deserializer over every message awh reads, and ``awh ingest``. Goals
+(issue 18): at most 1.5 times the bare iteration, at least 100,000 messages per second per core.
+
+Prints medians over repeats; asserts nothing.
+
+    python -m benchmarks.ingest [--messages 100000] [--simulated-days 2] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -87,11 +97,41 @@ def mcap_ros2_decoder(path: Path) -> int:
         return sum(1 for _ in reader.iter_decoded_messages())
 
 
+def bare_iteration_of(paths: list[Path]) -> int:
+    return sum(bare_iteration(path) for path in paths)
+
+
+def rosbags_every_topic(paths: list[Path]) -> int:
+    """rosbags' deserializer over every message of a type awh reads (one at a time)."""
+    from ingest.roles import normalise_msgtype, role_of
+
+    store = ros2_typestore()
+    count = 0
+    for path in paths:
+        with open(path, "rb") as stream:
+            for schema, channel, message in make_reader(stream).iter_messages():
+                msgtype = normalise_msgtype(schema.name if schema else "")
+                if role_of(channel.topic, msgtype) is not None:
+                    store.deserialize_cdr(message.data, msgtype)
+                    count += 1
+    return count
+
+
+def simulated_logs(workdir: Path, days: int) -> list[Path]:
+    """The deployment logs of ``days`` simulated days (every topic), sorted."""
+    from simulate.api import SimulationParams, simulate
+
+    out = workdir / "deployment"
+    simulate(SimulationParams(out=out, days=days, seed=3, layout="deployment",
+                              time_zone="America/New_York"))
+    return sorted(out.rglob("*.mcap"))
+
+
 def awh_ingest(path: Path, workdir: Path) -> tuple[float, int]:
     """Seconds of the ingest stage alone (the warehouse is created before the clock starts)."""
     root = Path(tempfile.mkdtemp(dir=workdir))
     _, summary, seconds = ingested_warehouse(root / "wh", path, Config(), ExecutorSpec(workers=1))
-    return seconds, summary.outcomes[0].messages
+    return seconds, sum(outcome.messages for outcome in summary.outcomes)
 
 
 def timed_stage(path: Path, workdir: Path, repeats: int) -> tuple[float, int]:
@@ -111,8 +151,40 @@ def timed(function, *args, repeats: int) -> tuple[float, int]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--messages", type=int, default=100_000)
+    parser.add_argument("--simulated-days", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
+    skeletons_only(args)
+    if args.simulated_days:
+        every_topic(args)
+
+
+def every_topic(args: argparse.Namespace) -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        workdir = Path(tmp)
+        logs = simulated_logs(workdir, args.simulated_days)
+        size = sum(p.stat().st_size for p in logs)
+        print(f"\n{args.simulated_days} simulated days, every topic: {len(logs)} MCAP files, "
+              f"{size / 1e6:.1f} MB, median of {args.repeats} (rosbags: 1 run)")
+        bare, n = timed(bare_iteration_of, logs, repeats=args.repeats)
+        rows = [("mcap reader, bare iteration", bare, n)]
+        rows.append(("rosbags deserialize_cdr", *timed(rosbags_every_topic, logs, repeats=1)))
+        folder = logs[0].parent
+        rows.append(("awh ingest (1 worker, Parquet)",
+                     *timed_stage(folder, workdir, repeats=args.repeats)))
+        _table(rows, bare)
+        awh_seconds, awh_messages = rows[-1][1], rows[-1][2]
+        print(f"goal: >= 100,000 messages/s per core: {awh_messages / awh_seconds:,.0f}; "
+              f"awh ingest <= 1.5 x bare: {awh_seconds / bare:.2f} x")
+
+
+def _table(rows: list[tuple[str, float, int]], bare: float) -> None:
+    print(f"{'':32} {'seconds':>8} {'messages/s':>12} {'x bare':>7}")
+    for name, seconds, count in rows:
+        print(f"{name:32} {seconds:8.2f} {count / seconds:12,.0f} {seconds / bare:7.2f}")
+
+
+def skeletons_only(args: argparse.Namespace) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         workdir = Path(tmp)
         log = workdir / "skeletons.mcap"
@@ -125,9 +197,7 @@ def main() -> None:
         rows.append(("mcap_ros2 decoder", *timed(mcap_ros2_decoder, log, repeats=1)))
         rows.append(("awh ingest (1 worker, Parquet)",
                      *timed_stage(log, workdir, repeats=args.repeats)))
-        print(f"{'':32} {'seconds':>8} {'messages/s':>12} {'x bare':>7}")
-        for name, seconds, count in rows:
-            print(f"{name:32} {seconds:8.2f} {count / seconds:12,.0f} {seconds / bare:7.2f}")
+        _table(rows, bare)
         awh_seconds = rows[-1][1]
         print(f"goal: >= 60,000 messages/s per core: {args.messages / awh_seconds:,.0f}; "
               f"awh ingest <= 1.5 x bare: {awh_seconds / bare:.2f} x")

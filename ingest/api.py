@@ -29,6 +29,8 @@ from ingest.recordings import recording_key
 from ingest.roles import SKELETON_TYPES, Role, role_of
 from ingest.skeleton_decoder import decode_skeletons
 from ingest.sources import Source, SourceFormat, file_id_of
+from ingest.state_decoder import TYPES_BY_ROLE as STATE_TYPES
+from ingest.state_decoder import StateColumns, decode_state
 from warehouse.tables import TABLES
 
 ROLE_TABLE = {
@@ -191,11 +193,17 @@ def _decode_connection(result: SourceResult, connection: Connection, times: np.n
                         "error": error} for i in index)
 
     pending = list(range(len(times)))
-    if role is Role.SKELETON and connection.msgtype in SKELETON_TYPES and \
-            connection.encoding in ("cdr", "ros1"):
-        fast = decode_skeletons(payloads, ros1=connection.encoding == "ros1")
+    serialised = connection.encoding in ("cdr", "ros1")
+    ros1 = connection.encoding == "ros1"
+    if role is Role.SKELETON and connection.msgtype in SKELETON_TYPES and serialised:
+        fast = decode_skeletons(payloads, ros1=ros1)
         rows["_skeleton_fast"].append((connection, times, fast))
         pending = fast.failed.tolist()
+    elif role in STATE_TYPES and connection.msgtype in STATE_TYPES[role] and serialised:
+        state = decode_state(role, payloads, ros1=ros1)
+        rows[f"_{ROLE_TABLE[role]}_fast"].append(_state_table(result.file_id, connection,
+                                                              times, state))
+        pending = state.failed.tolist()
     if not pending:
         return
     try:
@@ -229,6 +237,18 @@ def _decode_connection(result: SourceResult, connection: Connection, times: np.n
 def _repeated(text: str, n: int) -> pa.Array:
     """``text`` n times, as a dictionary array: no n Python strings are made."""
     return pa.DictionaryArray.from_arrays(pa.array(np.zeros(n, np.int32)), pa.array([text]))
+
+
+def _state_table(file_id: str, connection: Connection, times: np.ndarray,
+                 state: StateColumns) -> pa.Table:
+    """The bronze rows of a state channel decoded by :func:`decode_state`."""
+    n = len(state.message_index)
+    table = pa.table({"file_id": _repeated(file_id, n), "topic": _repeated(connection.topic, n),
+                      "log_time_ns": times[state.message_index], **state.columns})
+    if "child" in state.columns:  # a tf channel
+        is_static = connection.topic.rstrip("/").endswith("tf_static")
+        table = table.append_column("is_static", pa.array(np.full(n, is_static)))
+    return table
 
 
 def _skeleton_table(file_id: str, parts: list) -> pa.Table:
@@ -289,8 +309,12 @@ def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
             [t.cast(TABLES["skeleton_joints"].schema) for t in skeleton_parts])
         tables["skeleton_joints"] = joined
     for name in ("tf", "robot_poses", "joint_states", "images", "point_clouds"):
+        schema = TABLES[name].schema
+        parts = [t.cast(schema) for t in rows.get(f"_{name}_fast", [])]
         if rows.get(name):
-            tables[name] = pa.Table.from_pylist(rows[name], schema=TABLES[name].schema)
+            parts.append(pa.Table.from_pylist(rows[name], schema=schema))
+        if parts:
+            tables[name] = parts[0] if len(parts) == 1 else pa.concat_tables(parts)
     if rows.get("_cloud_points"):
         points = pa.concat_tables(rows["_cloud_points"])
         tables["cloud_points"] = points

@@ -23,8 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 import pyarrow as pa
 
+from ingest.cursors import Cursors, string_array
 from ingest.reader import Payloads
-from ingest.skeleton_layout import CDR_LE, MAX_STRING, decode_layout, layout_of
+from ingest.skeleton_layout import decode_layout, layout_of
 
 _LAYOUTS_PER_LENGTH = 8
 
@@ -59,95 +60,17 @@ class SkeletonColumns:
     failed: np.ndarray
 
 
-class _Buffer:
-    """Concatenated messages and a cursor per message, advanced field by field."""
-
-    def __init__(self, messages: list[bytes], ros1: bool) -> None:
-        lengths = np.fromiter((len(m) for m in messages), np.int64, len(messages))
-        self.data = np.frombuffer(b"".join(messages), np.uint8)
-        self.start = np.zeros(len(messages), np.int64)
-        np.cumsum(lengths[:-1], out=self.start[1:])
-        self.end = self.start + lengths
-        self.ros1 = ros1
-        # CDR aligns relative to the byte after the encapsulation header.
-        self.origin = self.start if ros1 else self.start + 4
-        self.cursor = self.origin.copy()
-        self.ok = np.ones(len(messages), bool)
-
-    def _align(self, size: int) -> None:
-        if not self.ros1:
-            rel = self.cursor - self.origin
-            self.cursor = self.origin + (rel + size - 1) // size * size
-
-    def _gather(self, size: int) -> np.ndarray:
-        """(n, size) bytes at the cursors; cursors that run past their message are flagged."""
-        self.ok &= self.cursor + size <= self.end
-        index = np.where(self.ok, self.cursor, self.start)[:, None] + np.arange(size)
-        index = np.minimum(index, len(self.data) - 1) if len(self.data) else index
-        return self.data[index] if len(self.data) else np.zeros((len(self.cursor), size), np.uint8)
-
-    def scalar(self, dtype: str) -> np.ndarray:
-        size = np.dtype(dtype).itemsize
-        self._align(size)
-        values = self._gather(size).copy().view(dtype)[:, 0]
-        self.cursor = self.cursor + size
-        return values
-
-    def doubles(self, count: int) -> np.ndarray:
-        self._align(8)
-        values = self._gather(8 * count).copy().view("<f8")
-        self.cursor = self.cursor + 8 * count
-        return values
-
-    def string(self) -> tuple[np.ndarray, np.ndarray]:
-        """Start offsets and lengths (without NUL) of a string field in every message."""
-        length = self.scalar("<u4").astype(np.int64)
-        self.ok &= length <= MAX_STRING
-        if not self.ros1:
-            self.ok &= length >= 1  # CDR strings include their NUL
-        length = np.where(self.ok, length, 0)
-        offsets = self.cursor.copy()
-        self.cursor = self.cursor + length
-        self.ok &= self.cursor <= self.end
-        text_length = length if self.ros1 else np.maximum(length - 1, 0)
-        return offsets, text_length
-
-
-def _string_array(data: np.ndarray, offsets: np.ndarray, lengths: np.ndarray) -> pa.Array:
-    """A pyarrow string array of the given slices of ``data``, built without a Python loop."""
-    total = int(lengths.sum())
-    value_offsets = np.zeros(len(lengths) + 1, np.int64)
-    np.cumsum(lengths, out=value_offsets[1:])
-    if total:
-        position = np.repeat(offsets - value_offsets[:-1], lengths) + np.arange(total)
-        values = data[position]
-    else:
-        values = np.zeros(0, np.uint8)
-    array = pa.LargeStringArray.from_buffers(
-        len(lengths), pa.py_buffer(value_offsets), pa.py_buffer(values.tobytes())
-    )
-    return array.cast(pa.string())
-
-
 def _decode_general(messages: list[bytes], ros1: bool) -> SkeletonColumns:
     """:func:`decode_skeletons` for messages of any layout: every field is gathered at a cursor
     per message, advanced field by field (slower than a shared layout, never wrong).
     """
     n = len(messages)
-    buf = _Buffer(messages, ros1)
-    if not ros1:
-        buf.ok &= buf.end - buf.start >= 4
-        first = np.minimum(buf.start, max(len(buf.data) - 2, 0))
-        if len(buf.data):
-            buf.ok &= (buf.data[first] == CDR_LE[0]) & (buf.data[first + 1] == CDR_LE[1])
-    else:
-        buf.scalar("<u4")  # header.seq
-    sec = buf.scalar("<i4" if not ros1 else "<u4").astype(np.int64)
-    nsec = buf.scalar("<u4").astype(np.int64)
+    buf = Cursors.of_bytes(messages, ros1)
+    stamp_ns = buf.header_stamp()
     frame_at, frame_len = buf.string()
     uuid_at, uuid_len = buf.string()
     user_id = buf.scalar("<i4")
-    n_joints = buf.scalar("<u4").astype(np.int64)
+    n_joints = buf.count()
 
     # The common case: every message has the same number of joints. Messages with another
     # count go to the generic decoder rather than complicating the gather.
@@ -167,22 +90,19 @@ def _decode_general(messages: list[bytes], ros1: bool) -> SkeletonColumns:
         pose = buf.doubles(7)
         xyz[:, j] = pose[:, :3]
         confidence[:, j] = buf.scalar("<f4")
-    # A CDR message may carry up to 3 padding bytes after its last field.
-    slack = buf.end - buf.cursor
-    buf.ok &= (slack >= 0) & (slack <= (0 if ros1 else 7))
+    buf.finished()
 
     good = np.flatnonzero(buf.ok)
     failed = np.flatnonzero(~buf.ok)
     per = joints_per_message
     rows_of = np.repeat(good, per)
-    stamp_ns = sec * 1_000_000_000 + nsec
     return SkeletonColumns(
         message_index=rows_of,
         stamp_ns=stamp_ns[rows_of],
-        frame_id=_string_array(buf.data, frame_at[rows_of], frame_len[rows_of]),
-        uuid=_string_array(buf.data, uuid_at[rows_of], uuid_len[rows_of]),
+        frame_id=string_array(buf.data, frame_at[rows_of], frame_len[rows_of]),
+        uuid=string_array(buf.data, uuid_at[rows_of], uuid_len[rows_of]),
         user_id=user_id[rows_of],
-        joint=_string_array(buf.data, name_at[good].ravel(), name_len[good].ravel()),
+        joint=string_array(buf.data, name_at[good].ravel(), name_len[good].ravel()),
         xyz=xyz[good].reshape(-1, 3),
         confidence=confidence[good].ravel(),
         failed=failed,

@@ -23,10 +23,8 @@ import pyarrow as pa
 import pyarrow.compute as pc
 from numpy.lib.recfunctions import structured_to_unstructured
 
+from ingest.cursors import CDR_LE, MAX_STRING
 from ingest.reader import Payloads, window
-
-CDR_LE = (0, 1)  # encapsulation header bytes 0-1 of little-endian plain CDR
-MAX_STRING = 1 << 16
 
 
 @dataclass(frozen=True)

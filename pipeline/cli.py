@@ -103,15 +103,24 @@ def status(state: CliState, partitions: bool) -> None:
 @click.argument("query")
 @click.option("--format", "fmt", type=click.Choice(["table", "csv", "json"]), default="table",
               show_default=True, help="Output format.")
+@click.option("--allow-files", "allow_files", multiple=True,
+              type=click.Path(exists=True, file_okay=False, path_type=Path),
+              help="Also let the query read the files under DIR (repeatable; never written).")
 @pass_state
-def sql(state: CliState, query: str, fmt: str) -> None:
-    """Run a read-only SQL QUERY against the catalog (DuckDB)."""
+def sql(state: CliState, query: str, fmt: str, allow_files: tuple[Path, ...]) -> None:
+    """Run a read-only SQL QUERY against the catalog (DuckDB).
+
+    The query reads the lake and the catalog's views, and nothing else: no file outside them
+    (unless --allow-files opens a directory), no write of any kind, no settings, extensions
+    or attached databases.
+    """
     from pipeline.output import render
     from pipeline.workspace import open_warehouse
     from warehouse.catalog import query as run_query
 
     warehouse, config = open_warehouse(state.root)
-    click.echo(render(run_query(warehouse, query, config.warehouse.time_zone), fmt))
+    click.echo(render(run_query(warehouse, query, config.warehouse.time_zone,
+                                allow_files=allow_files), fmt))
 
 
 @cli.command()
@@ -146,11 +155,11 @@ def ingest(state: CliState, paths: tuple[Path, ...], force: bool, quiet_period: 
     warehouse, config_ = open_warehouse(state.root)
     config_ = with_quiet_period(config_, quiet_period)
     spec = _executor_spec(executor_kind, workers or config_.ingest.workers, scheduler)
-    from pipeline.late_data import mark_late_data
+    from pipeline.late_data import mark_late_data, touched_by_ingest
 
     with stage_run(warehouse, "ingest") as run:
         summary = run_ingest(run, config_, list(paths), executor=spec, force=force)
-        late = mark_late_data(warehouse, summary.touched_dates())
+        late = mark_late_data(warehouse, touched_by_ingest(warehouse, config_, summary))
     for line in ingest_lines(summary, late):
         click.echo(line)
     failed = summary.count("failed")
@@ -247,13 +256,21 @@ def nightly(state: CliState, date, inbox: Path | None, quiet_period: float | Non
     """Every stage of one night: ingest, transform, model, activities, catalog."""
     from pipeline.cli_summaries import night_lines
     from pipeline.config import with_quiet_period
-    from pipeline.nightly import run_night
+    from pipeline.nightly import NightFailedError, run_night
     from pipeline.workspace import open_warehouse
 
     warehouse, config_ = open_warehouse(state.root)
     config_ = with_quiet_period(config_, quiet_period)
-    night = run_night(warehouse, config_, date, inbox,
-                      _executor_spec(executor_kind, workers, scheduler))
+    try:
+        night = run_night(warehouse, config_, date, inbox,
+                          _executor_spec(executor_kind, workers, scheduler))
+    except NightFailedError as err:
+        # What the stages before the failure did (sources left waiting, late data) still
+        # matters to whoever reruns the night.
+        if err.summary is not None and err.summary.stages:
+            for line in night_lines(err.summary):
+                click.echo(line)
+        raise
     for line in night_lines(night):
         click.echo(line)
 

@@ -32,7 +32,8 @@ from pipeline.config import Config
 from transforms.observations import Frames, ObservationSpans, pivot_frames, split_observations
 from transforms.poses import MapPoses, RobotTrack, map_poses
 from transforms.tf_buffer import TransformBuffer
-from warehouse.lake import Warehouse
+from warehouse.lake import SOURCE_LEDGER, Warehouse
+from warehouse.table_cache import read_all
 from warehouse.tables import TABLES
 
 _DAY = dt.timedelta(days=1)
@@ -109,12 +110,9 @@ def source_spans(warehouse: Warehouse, time_zone: str) -> dict[str, SourceSpan]:
     recorder settings, or a copy of a piece): each of the later ones is then a recording of its
     own, so that their transforms never mix.
     """
-    rows = []
-    for day in warehouse.partitions("raw_files"):
-        table = warehouse.read_partition("raw_files", day, [
-            "file_id", "recording", "first_time_ns", "last_time_ns", "static_transforms",
-            "status"])
-        rows += table.to_pylist()
+    rows = read_all(warehouse, SOURCE_LEDGER, [
+        "file_id", "recording", "first_time_ns", "last_time_ns", "static_transforms",
+        "status"]).to_pylist()
     rows = [r for r in rows if r["status"] != "failed" and r["first_time_ns"] is not None]
     rows.sort(key=lambda r: (r["recording"] or "", r["first_time_ns"], r["file_id"]))
     spans: dict[str, SourceSpan] = {}
@@ -130,6 +128,31 @@ def source_spans(warehouse: Warehouse, time_zone: str) -> dict[str, SourceSpan]:
         spans[r["file_id"]] = SourceSpan(r["file_id"], recording, r["first_time_ns"],
                                          r["last_time_ns"], r["static_transforms"] or 0, dates)
     return spans
+
+
+def dates_reading(warehouse: Warehouse, config: Config, file_ids: list[str]) -> set[dt.date]:
+    """Every date whose transform reads rows of the sources ``file_ids``.
+
+    That is more than the dates of their rows: a day reads dynamic transforms and robot states
+    up to ``observations.tf_margin_s`` beyond each edge, and every day of a recording reads the
+    static transforms of the source that logged them. A source that arrives late must make
+    each of those dates stale, not only its own.
+    """
+    time_zone = config.warehouse.time_zone
+    margin = int(config.observations.tf_margin_s * 1e9)
+    sources = source_spans(warehouse, time_zone)
+    dates: set[dt.date] = set()
+    for file_id in file_ids:
+        span = sources.get(file_id)
+        if span is None:
+            continue
+        first = _local_date(span.first_ns - margin, time_zone)
+        last = _local_date(span.last_ns + margin, time_zone)
+        dates.update(first + dt.timedelta(days=k) for k in range((last - first).days + 1))
+        if span.static_transforms:
+            dates.update(d for other in sources.values() if other.recording == span.recording
+                         for d in other.dates)
+    return dates
 
 
 def _local_date(ns: int, time_zone: str) -> dt.date:

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from warehouse.lake import SOURCE_LEDGER, Warehouse
+from warehouse.table_cache import read_all
 
 
 @dataclass(frozen=True)
@@ -39,11 +40,9 @@ class KnownSources:
     @classmethod
     def read(cls, warehouse: Warehouse) -> KnownSources:
         known = cls()
-        for date in warehouse.partitions(SOURCE_LEDGER):
-            table = warehouse.read_partition(SOURCE_LEDGER, date,
-                                             columns=["file_id", "sha256", "path", "status"])
-            for row in table.to_pylist():
-                known.add(KnownSource(row["file_id"], row["sha256"], row["path"], row["status"]))
+        table = read_all(warehouse, SOURCE_LEDGER, ["file_id", "sha256", "path", "status"])
+        for row in table.to_pylist():
+            known.add(KnownSource(row["file_id"], row["sha256"], row["path"], row["status"]))
         return known
 
     def add(self, source: KnownSource) -> None:

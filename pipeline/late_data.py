@@ -20,9 +20,14 @@ import datetime as dt
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from pipeline.config import Config
 from warehouse.atomic import atomic_write_bytes
 from warehouse.lake import Warehouse, parse_partition_name, partition_name
+
+if TYPE_CHECKING:
+    from pipeline.ingest import IngestSummary
 
 STALE_DIR = "stale"
 
@@ -57,6 +62,17 @@ class LateData:
 def processed_dates(warehouse: Warehouse) -> set[dt.date]:
     """Dates that the transform stage has written."""
     return set(warehouse.partitions("observations"))
+
+
+def touched_by_ingest(warehouse: Warehouse, config: Config, summary: IngestSummary
+                      ) -> set[dt.date]:
+    """The dates an ingest run changed the inputs of: those it wrote or removed rows of, and
+    those whose transform reads the new sources' rows across a day's edge or through a
+    recording's static transforms (:func:`pipeline.day_inputs.dates_reading`)."""
+    from pipeline.day_inputs import dates_reading
+
+    read = [o.file_id for o in summary.outcomes if o.status in ("ok", "partial")]
+    return set(summary.touched_dates()) | dates_reading(warehouse, config, read)
 
 
 def mark_late_data(warehouse: Warehouse, touched: Iterable[dt.date],

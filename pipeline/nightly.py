@@ -21,7 +21,7 @@ from typing import Any
 from pipeline.config import Config
 from pipeline.errors import PipelineError
 from pipeline.executor import ExecutorSpec
-from pipeline.late_data import LateData, mark_late_data
+from pipeline.late_data import LateData, mark_late_data, touched_by_ingest
 from pipeline.workspace import StageRun, stage_run
 from warehouse.catalog import build_catalog
 from warehouse.errors import AwhError
@@ -32,8 +32,11 @@ log = logging.getLogger(__name__)
 
 
 class NightFailedError(PipelineError):
-    def __init__(self, date: dt.date, stage: str, error: Exception) -> None:
-        self.date, self.stage = date, stage
+    """A night that stopped in ``stage``; ``summary`` holds what the stages before it did."""
+
+    def __init__(self, date: dt.date, stage: str, error: Exception,
+                 summary: NightSummary | None = None) -> None:
+        self.date, self.stage, self.summary = date, stage, summary
         super().__init__(f"night {date} stopped in {stage}: {error}; fix that, then run "
                          f"`awh nightly --date {date}` again")
 
@@ -59,7 +62,6 @@ def _stages(config: Config, inbox: Path, executor: ExecutorSpec
             ) -> list[tuple[str, Callable[[StageRun, dt.date], Any]]]:
     from pipeline.ingest import run_ingest
     from pipeline.model import run_activities, run_model
-    from pipeline.reporting import write_daily_report
     from pipeline.transform import run_transform
 
     stages: list[tuple[str, Callable[[StageRun, dt.date], Any]]] = [
@@ -74,8 +76,18 @@ def _stages(config: Config, inbox: Path, executor: ExecutorSpec
         stages.insert(1, ("objects", lambda run, date: learn_objects(run, config, date)))
     stages.append(("model", lambda run, date: run_model(run, config, date)))
     stages.append(("activities", lambda run, date: run_activities(run, config, date)))
-    stages.append(("report", lambda run, date: write_daily_report(run.warehouse, config, date)))
+    stages.append(("report", lambda run, date: _report(run.warehouse, config, date)))
     return stages
+
+
+def _report(warehouse: Warehouse, config: Config, date: dt.date) -> Path:
+    """The night's report, over views rebuilt first: a view reads its files by position unless
+    their schemas differ (:func:`warehouse.catalog.build_catalog`), and tonight's stages may
+    have written the first files of a new schema."""
+    from pipeline.reporting import write_daily_report
+
+    build_catalog(warehouse)
+    return write_daily_report(warehouse, config, date)
 
 
 STAGES = ("ingest", "transform", "objects", "model", "activities", "report", "catalog")
@@ -144,13 +156,13 @@ def run_night(warehouse: Warehouse, config: Config, date: dt.date, inbox: Path |
                                lock_held=True) as run:
                     summary.stages[stage] = work(run, date)
             except AwhError as err:
-                raise NightFailedError(date, stage, err) from err
+                raise NightFailedError(date, stage, err, summary) from err
             for table, rows in run.output_rows.items():
                 summary.rows[table] = summary.rows.get(table, 0) + rows
             if stage == "ingest":
                 # Marked at once, so that a night that fails later still leaves the marks.
-                summary.late = mark_late_data(warehouse, summary.stages[stage].touched_dates(),
-                                              tonight=date)
+                touched = touched_by_ingest(warehouse, config, summary.stages[stage])
+                summary.late = mark_late_data(warehouse, touched, tonight=date)
         if summary.late is not None:
             # Tonight's snapshot grew from a stale one: it is stale as well.
             summary.late = mark_late_data(warehouse, summary.late.dates, tonight=date)

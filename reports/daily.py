@@ -41,9 +41,10 @@ SECTIONS = (
 
 
 def _nights(warehouse: Warehouse) -> list[dt.date]:
-    found = rows(warehouse, "SELECT DISTINCT date FROM observations UNION "
-                            "SELECT DISTINCT date FROM documents ORDER BY 1")
-    return [r["date"] for r in found]
+    """The dates with observations or documents: the lake's partitions, which is what the
+    catalog's views read (a query would open a footer of every partition)."""
+    return sorted(set(warehouse.partitions("observations")) |
+                  set(warehouse.partitions("documents")))
 
 
 def _overview(warehouse: Warehouse, d: dt.date) -> tuple[str, dict[str, Any]]:
@@ -270,10 +271,17 @@ def _warnings(warehouse: Warehouse, d: dt.date) -> tuple[str, int]:
     partial = rows(warehouse, f"SELECT path, format, status, error FROM raw_files "
                               f"WHERE date = {lit(d)} AND status <> 'ok' ORDER BY path")
     dead = rows(warehouse, f"""
-        SELECT r.path, l.topic, l.msgtype, l.error, count(*) AS n
-        FROM dead_letters l LEFT JOIN (SELECT DISTINCT file_id, path FROM raw_files) r
-             USING (file_id)
-        WHERE l.date = {lit(d)} GROUP BY ALL ORDER BY n DESC, 1, 2, 3, 4""")
+        SELECT file_id, topic, msgtype, error, count(*) AS n FROM dead_letters
+        WHERE date = {lit(d)} GROUP BY ALL ORDER BY n DESC, 1, 2, 3, 4""")
+    if dead:
+        # A source's row may be in any earlier partition: only looked up when needed.
+        ids = ", ".join(lit(i) for i in sorted({r["file_id"] for r in dead}))
+        paths = {r["file_id"]: r["path"] for r in rows(warehouse, f"""
+            SELECT DISTINCT file_id, path FROM raw_files WHERE file_id IN ({ids})
+            ORDER BY 1, 2""")}
+        dead = sorted(({**r, "path": paths.get(r["file_id"])} for r in dead),
+                      key=lambda r: (-r["n"], r["path"] or "", r["topic"] or "",
+                                     r["msgtype"] or "", r["error"] or ""))
     failed = rows(warehouse, f"SELECT obs_id, error FROM observations "
                              f"WHERE date = {lit(d)} AND status <> 'ok' ORDER BY obs_id")
     parts, count = [], len(partial) + len(dead) + len(failed)

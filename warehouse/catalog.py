@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,29 +21,19 @@ import pyarrow as pa
 
 from warehouse.atomic import fsync_directory
 from warehouse.errors import WarehouseError
+from warehouse.file_schemas import CACHE_TABLE, FileSchemas
 from warehouse.lake import Warehouse
 from warehouse.ledger import RUN_SCHEMA
+from warehouse.sandbox import OutsideTheWarehouseError, check_statements, confine
 from warehouse.tables import PARTITION_COLUMN, TABLES
 
 # Nothing may be downloaded at run time: parquet and json are built into the DuckDB wheel.
 _OFFLINE = {"autoinstall_known_extensions": False, "autoload_known_extensions": False}
 
-_READ_ONLY_STATEMENTS = {duckdb.StatementType.SELECT, duckdb.StatementType.EXPLAIN}
-
 
 class QueryError(WarehouseError):
     def __init__(self, message: str) -> None:
-        first_line = message.strip().splitlines()[0] if message.strip() else "unknown error"
-        super().__init__(f"query failed: {first_line}")
-
-
-class WriteRefusedError(WarehouseError):
-    def __init__(self, statement_type: str) -> None:
-        self.statement_type = statement_type
-        super().__init__(
-            f"refused a {statement_type} statement: `awh sql` is read-only; "
-            "the lake is written only by awh's stages"
-        )
+        super().__init__(f"query failed: {_first_line(message)}")
 
 
 @dataclass(frozen=True)
@@ -69,25 +60,35 @@ def _create_empty(con: duckdb.DuckDBPyConnection, name: str, schema: pa.Schema,
 
 
 def build_catalog(warehouse: Warehouse) -> CatalogSummary:
-    """Rebuild ``catalog.duckdb`` from the lake alone; return what it holds."""
+    """Rebuild ``catalog.duckdb`` from the lake alone; return what it holds.
+
+    A view reads its files by name (``union_by_name``) only when their schemas differ (files
+    written before a column was added): that makes DuckDB read the footer of every file of the
+    table each time a query binds the view, a cost that grows with the history. Whether they
+    differ is known from :mod:`warehouse.file_schemas`, which reads each file's footer once.
+    """
     target = warehouse.catalog_path
     tmp = target.with_name(f".{target.name}.tmp-{uuid.uuid4().hex[:12]}")
     views, empty = [], []
+    schemas = FileSchemas.of_rows(warehouse.root, _cached_schemas(target))
     try:
         con = duckdb.connect(str(tmp), config=_OFFLINE)
         try:
             for name in TABLES:
-                if warehouse.partitions(name):
+                files = warehouse.data_files(name)
+                if files:
+                    by_name = ", union_by_name = true" if schemas.differ(files) else ""
                     glob = warehouse.table_glob(name)
                     con.execute(
                         f'CREATE VIEW "{name}" AS SELECT * FROM read_parquet({_quote(glob)}, '
-                        f"hive_partitioning = true, hive_types = {{'{PARTITION_COLUMN}': DATE}}, "
-                        "union_by_name = true)"
+                        f"hive_partitioning = true, hive_types = {{'{PARTITION_COLUMN}': DATE}}"
+                        f"{by_name})"
                     )
                     views.append(name)
                 else:
                     _create_empty(con, name, TABLES[name].schema, partitioned=True)
                     empty.append(name)
+            schemas.save(con)
             runs_glob = warehouse.runs_dir / "*.parquet"
             if any(warehouse.runs_dir.glob("*.parquet")):
                 con.execute(
@@ -125,8 +126,25 @@ def _catalog_info(path: Path) -> tuple[str, list[str]] | None:
         con.close()
 
 
+def _cached_schemas(path: Path) -> list[tuple[str, int, int, str]]:
+    """The file schema rows kept in a catalog file (none if it is missing or unreadable)."""
+    if not path.is_file():
+        return []
+    try:
+        con = duckdb.connect(str(path), read_only=True, config=_OFFLINE)
+    except duckdb.Error:
+        return []
+    try:
+        return con.execute(f"SELECT path, size, mtime_ns, schema_hash FROM {CACHE_TABLE}"
+                           ).fetchall()
+    except duckdb.Error:
+        return []
+    finally:
+        con.close()
+
+
 def _tables_with_data(warehouse: Warehouse) -> list[str]:
-    names = [name for name in TABLES if warehouse.partitions(name)]
+    names = [name for name in TABLES if warehouse.has_data(name)]
     if any(warehouse.runs_dir.glob("*.parquet")):
         names.append("runs")
     return sorted(names)
@@ -146,41 +164,43 @@ def ensure_catalog(warehouse: Warehouse) -> Path:
     return path
 
 
-def check_read_only(sql: str) -> None:
-    """Raise :class:`WriteRefusedError` unless every statement of ``sql`` only reads."""
-    try:
-        statements = duckdb.extract_statements(sql)
-    except duckdb.Error as err:
-        raise QueryError(str(err)) from err
-    if not statements:
-        raise QueryError("the query is empty")
-    for statement in statements:
-        if statement.type not in _READ_ONLY_STATEMENTS:
-            raise WriteRefusedError(statement.type.name)
+def query(warehouse: Warehouse, sql: str, time_zone: str = "UTC",
+          allow_files: Sequence[Path] = ()) -> pa.Table:
+    """Run a person's SQL against the catalog, read-only; the last statement's result as Arrow.
 
-
-def query(warehouse: Warehouse, sql: str, time_zone: str = "UTC") -> pa.Table:
-    """Run read-only SQL against the catalog; the result of the last statement as Arrow.
-
+    The connection is confined (:mod:`warehouse.sandbox`): it reads the lake, the run ledger
+    and the directories in ``allow_files``, and nothing else; every statement must only read.
     The session's ``TimeZone`` is ``time_zone`` (the warehouse's, for a person's query): the
     ``TIMESTAMP WITH TIME ZONE`` columns (``start_time``, ...) then print as local times with
     their offset, and ``hour(start_time)`` or ``start_time::DATE`` are the local hour and date,
     as the date partitions are. DuckDB's ICU support is built in; nothing is loaded.
 
-    Raises :class:`WriteRefusedError` for a statement that would write and
-    :class:`QueryError` (one line) for anything DuckDB rejects.
+    Raises :class:`~warehouse.sandbox.QueryRefusedError` for a statement that does more than
+    read, :class:`~warehouse.sandbox.OutsideTheWarehouseError` for a file the sandbox does not
+    open, and :class:`QueryError` (one line) for anything else DuckDB rejects.
     """
-    check_read_only(sql)
+    try:
+        statements = check_statements(sql)
+    except duckdb.Error as err:
+        raise QueryError(str(err)) from err
+    if not statements:
+        raise QueryError("the query is empty")
     path = ensure_catalog(warehouse)
     con = duckdb.connect(str(path), read_only=True, config=_OFFLINE)
     try:
         con.execute(f"SET TimeZone = {_quote(time_zone)}")
-        statements = duckdb.extract_statements(sql)
+        confine(con, [warehouse.lake_dir, warehouse.runs_dir, *allow_files])
         for statement in statements[:-1]:
-            con.execute(statement.query)
-        relation = con.sql(statements[-1].query)
+            con.execute(statement)
+        relation = con.sql(statements[-1])
         return pa.table({}) if relation is None else relation.to_arrow_table()
+    except duckdb.PermissionException as err:
+        raise OutsideTheWarehouseError(_first_line(str(err))) from err
     except duckdb.Error as err:
         raise QueryError(str(err)) from err
     finally:
         con.close()
+
+
+def _first_line(message: str) -> str:
+    return message.strip().splitlines()[0] if message.strip() else "unknown error"

@@ -17,7 +17,8 @@
 from __future__ import annotations
 
 import datetime as dt
-from collections.abc import Sequence
+import os
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,7 +41,7 @@ class NotAWarehouseError(WarehouseError):
         self.root = root
         super().__init__(
             f"{str(root)!r} is not a warehouse (no {CONFIG_FILE}); "
-            f"create one with `awh init --warehouse {root}` or pass --warehouse DIR"
+            f"create one with `awh --warehouse {root} init` or pass --warehouse DIR"
         )
 
 
@@ -93,6 +94,16 @@ class PartitionInfo:
     files: int
     rows: int
     bytes: int
+
+
+@dataclass(frozen=True)
+class DataFile:
+    """One data file of the lake: its path relative to the warehouse root, its size (bytes) and
+    modification time (ns), which tell a cache whether it still holds what was read of it."""
+
+    path: str
+    size: int
+    mtime_ns: int
 
 
 class Warehouse:
@@ -167,15 +178,37 @@ class Warehouse:
 
     def partitions(self, table: str) -> list[dt.date]:
         """Dates of the table's partitions that hold at least one data file, sorted."""
+        return sorted({date for date, _ in self._data_entries(table, first_only=True)})
+
+    def has_data(self, table: str) -> bool:
+        """Whether any partition of the table holds a data file (stops at the first)."""
+        return next(iter(self._data_entries(table, first_only=True)), None) is not None
+
+    def data_files(self, table: str) -> list[DataFile]:
+        """Every data file of ``table`` (``date=*/*.parquet``), sorted by path."""
+        files = [DataFile(os.path.relpath(entry.path, self.root), info.st_size,
+                          info.st_mtime_ns)
+                 for _, entry in self._data_entries(table) for info in [entry.stat()]]
+        return sorted(files, key=lambda f: f.path)
+
+    def _data_entries(self, table: str, first_only: bool = False
+                      ) -> Iterator[tuple[dt.date, os.DirEntry]]:
+        """(partition date, directory entry) of the table's data files; with ``first_only``,
+        one per partition."""
         directory = self.table_dir(table)
         if not directory.is_dir():
-            return []
-        dates = []
-        for child in directory.iterdir():
-            date = parse_partition_name(child.name)
-            if date is not None and any(child.glob("*.parquet")):
-                dates.append(date)
-        return sorted(dates)
+            return
+        with os.scandir(directory) as partitions:
+            for partition in partitions:
+                date = parse_partition_name(partition.name)
+                if date is None or not partition.is_dir():
+                    continue
+                with os.scandir(partition.path) as entries:
+                    for entry in entries:
+                        if entry.name.endswith(".parquet") and entry.is_file():
+                            yield date, entry
+                            if first_only:
+                                break
 
     def partition_files(self, table: str, date: dt.date | str) -> list[Path]:
         directory = self.partition_dir(table, date)

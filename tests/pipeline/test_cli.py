@@ -47,7 +47,7 @@ def test_init_with_a_config_typo_fails_in_one_line(tmp_path: Path) -> None:
 def test_missing_warehouse_is_a_clear_error(tmp_path: Path) -> None:
     result = run_awh("status", warehouse=tmp_path / "nowhere")
     assert result.returncode == 1
-    assert "is not a warehouse" in result.stderr and "awh init" in result.stderr
+    assert "is not a warehouse" in result.stderr and " init`" in result.stderr
     assert "Traceback" not in result.stderr
 
 
@@ -73,7 +73,7 @@ def test_sql_refuses_writes_in_one_line(warehouse: Warehouse) -> None:
         result = run_awh("sql", statement, warehouse=warehouse.root)
         assert result.returncode == 1
         assert result.stderr.strip().count("\n") == 0
-        assert "read-only" in result.stderr
+        assert "refused" in result.stderr and "only reads" in result.stderr
     assert not (Path.cwd() / "leak.csv").exists()
 
 

@@ -105,6 +105,9 @@ def test_missing_upstream_is_a_clear_error(logs, config, tmp_path: Path) -> None
     assert "no model snapshot for " + _day(1) in line
     assert f"awh backfill --start {_day(1)} --end {_day(1)}" in line
     assert "Traceback" not in result.stderr
+    # What the stages before the model did is still said.
+    assert f"night {_day(2)}:" in result.stdout
+    assert "  ingest " in result.stdout and "  transform " in result.stdout
 
 
 def test_night_killed_half_way_then_rerun_equals_a_clean_run(logs, config, three_nights,

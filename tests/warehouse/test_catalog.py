@@ -5,8 +5,9 @@ from __future__ import annotations
 import pyarrow as pa
 import pytest
 
-from warehouse.catalog import QueryError, WriteRefusedError, build_catalog, query
+from warehouse.catalog import QueryError, build_catalog, query
 from warehouse.lake import Warehouse
+from warehouse.sandbox import QueryRefusedError
 from warehouse.tables import TABLES
 
 
@@ -63,7 +64,7 @@ def test_every_table_is_queryable_on_an_empty_warehouse(warehouse: Warehouse) ->
     "INSTALL httpfs",
 ])
 def test_writes_are_refused(warehouse: Warehouse, sql: str) -> None:
-    with pytest.raises(WriteRefusedError):
+    with pytest.raises(QueryRefusedError):
         query(warehouse, sql)
 
 
@@ -73,3 +74,45 @@ def test_query_errors_are_one_line(warehouse: Warehouse) -> None:
     assert "\n" not in str(caught.value)
     with pytest.raises(QueryError):
         query(warehouse, "SELEC 1")
+
+
+def _view_sql(warehouse: Warehouse, name: str) -> str:
+    import duckdb
+
+    con = duckdb.connect(str(warehouse.catalog_path), read_only=True)
+    try:
+        return con.execute("SELECT sql FROM duckdb_views() WHERE view_name = ?", [name]
+                           ).fetchone()[0]
+    finally:
+        con.close()
+
+
+def test_views_read_by_name_only_where_file_schemas_differ(warehouse: Warehouse) -> None:
+    """Files of one schema are read by position (no footer of every file at each query); a
+    file written before a column existed makes the view read by name, and its rows get NULL."""
+    import pyarrow.parquet as pq
+
+    _fill(warehouse)
+    build_catalog(warehouse)
+    assert "union_by_name" not in _view_sql(warehouse, "codeword_counts")
+    # An old partition without the `count` column, as code before that column would write.
+    old = warehouse.partition_dir("codeword_counts", "2026-12-06")
+    old.mkdir(parents=True)
+    pq.write_table(pa.table({"doc_id": ["old"], "codeword_id": pa.array([9], pa.int32())}),
+                   old / "part-0.parquet")
+    build_catalog(warehouse)
+    assert "union_by_name" in _view_sql(warehouse, "codeword_counts")
+    got = query(warehouse, "SELECT doc_id, count FROM codeword_counts WHERE date = "
+                           "DATE '2026-12-06'").to_pylist()
+    assert got == [{"doc_id": "old", "count": None}]
+    assert query(warehouse, "SELECT sum(count) AS n FROM codeword_counts").to_pylist() == [
+        {"n": 8}]
+    # The footers read are kept in the catalog, one row per data file.
+    import duckdb
+
+    con = duckdb.connect(str(warehouse.catalog_path), read_only=True)
+    try:
+        kept = con.execute("SELECT count(*) FROM catalog_files").fetchone()[0]
+    finally:
+        con.close()
+    assert kept == len([f for name in TABLES for f in warehouse.data_files(name)])
