@@ -46,7 +46,7 @@ lint: setup
 
 test: setup browser
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n auto --dist loadscope
 
 demo: setup
 	$(BIN)/python -m pipeline.demo

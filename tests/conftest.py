@@ -20,6 +20,36 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 SHARED = PROJECT_ROOT.parent / "shared"
 
 
+# Folders whose conftest builds session-scoped data for several modules (simulated logs, a
+# warehouse of two nights): under `pytest -n N --dist loadscope`, each runs in one worker, so
+# that data is built once. Every other test file is a unit of its own, so that its
+# module-scoped fixtures are built once.
+_SHARED_FOLDERS = frozenset({"reports", "simulate", "transforms"})
+
+
+def _worker_unit(nodeid: str) -> str:
+    """The unit of tests that one xdist worker runs together: a shared folder or a file."""
+    path = nodeid.split("::", 1)[0]
+    parts = Path(path).parts
+    folder = parts[1] if len(parts) > 2 and parts[0] == "tests" else ""
+    return f"tests/{folder}" if folder in _SHARED_FOLDERS else path
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_make_scheduler(config: pytest.Config, log: object) -> object | None:
+    """``--dist loadscope`` by :func:`_worker_unit` (xdist's own loadgroup marks cannot set the
+    node ids of pytest 9, so they would group nothing)."""
+    if config.getvalue("dist") != "loadscope":
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    class UnitScheduling(LoadScopeScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            return _worker_unit(nodeid)
+
+    return UnitScheduling(config, log)
+
+
 @pytest.fixture(scope="session", autouse=True)
 def close_shared_dask() -> Iterator[None]:
     """Shut the shared Dask clients down while pytest still captures output: at exit, their

@@ -65,7 +65,7 @@ def build_catalog(warehouse: Warehouse) -> CatalogSummary:
     A view reads its files by name (``union_by_name``) only when their schemas differ (files
     written before a column was added): that makes DuckDB read the footer of every file of the
     table each time a query binds the view, a cost that grows with the history. Whether they
-    differ is known from :mod:`warehouse.file_schemas`, which reads each file's footer once.
+    differ is known from :mod:`warehouse.file_schemas`, which reads a partition's footers once.
     """
     target = warehouse.catalog_path
     tmp = target.with_name(f".{target.name}.tmp-{uuid.uuid4().hex[:12]}")
@@ -75,9 +75,9 @@ def build_catalog(warehouse: Warehouse) -> CatalogSummary:
         con = duckdb.connect(str(tmp), config=_OFFLINE)
         try:
             for name in TABLES:
-                files = warehouse.data_files(name)
-                if files:
-                    by_name = ", union_by_name = true" if schemas.differ(files) else ""
+                found = schemas.table_schemas(warehouse, name)
+                if found:
+                    by_name = ", union_by_name = true" if len(found) > 1 else ""
                     glob = warehouse.table_glob(name)
                     con.execute(
                         f'CREATE VIEW "{name}" AS SELECT * FROM read_parquet({_quote(glob)}, '
@@ -126,8 +126,8 @@ def _catalog_info(path: Path) -> tuple[str, list[str]] | None:
         con.close()
 
 
-def _cached_schemas(path: Path) -> list[tuple[str, int, int, str]]:
-    """The file schema rows kept in a catalog file (none if it is missing or unreadable)."""
+def _cached_schemas(path: Path) -> list[tuple[str, int, int, list[str]]]:
+    """The partition schema rows kept in a catalog file (none if missing or unreadable)."""
     if not path.is_file():
         return []
     try:
@@ -135,7 +135,7 @@ def _cached_schemas(path: Path) -> list[tuple[str, int, int, str]]:
     except duckdb.Error:
         return []
     try:
-        return con.execute(f"SELECT path, size, mtime_ns, schema_hash FROM {CACHE_TABLE}"
+        return con.execute(f"SELECT path, mtime_ns, inode, schema_hashes FROM {CACHE_TABLE}"
                            ).fetchall()
     except duckdb.Error:
         return []

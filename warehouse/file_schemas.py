@@ -1,15 +1,18 @@
-"""The Parquet schema of every data file in the lake, each footer read once.
+"""The Parquet schemas in each partition of the lake, each partition's footers read once.
 
 The catalog needs to know whether the files of a table all share one schema: only if they do
 not (files written before a column was added) must its view read them by name, at a cost that
-grows with the number of files. Reading every footer at every catalog build would grow the same
-way, so the schemas are kept in the catalog itself (table ``catalog_files``), keyed by path,
-size and modification time, and only new or rewritten files are read.
+grows with the number of files. Listing and reading every file at every catalog build would grow
+the same way, so the schemas are kept in the catalog itself (table ``catalog_partitions``), one
+row per partition directory, keyed by the directory's modification time and inode. Adding,
+replacing or removing a file in a partition (a rename into it, or a swap of the whole directory)
+changes that key, so only the partitions written since the last build are listed and read.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,13 +20,16 @@ import duckdb
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from warehouse.lake import DataFile
+from warehouse.lake import Warehouse, parse_partition_name
 
-CACHE_TABLE = "catalog_files"
+CACHE_TABLE = "catalog_partitions"
 _HASH_VERSION = "1"  # bump when _schema_hash changes, so that older fingerprints are not used
 
+PartitionKey = tuple[str, int, int]
+"""A partition directory: its path relative to the warehouse root, mtime (ns) and inode."""
 
-def _schema_hash(path: Path) -> str:
+
+def _schema_hash(path: str) -> str:
     """A fingerprint of a file's Parquet schema (column names and physical/logical types)."""
     schema = pq.read_metadata(path).schema
     columns = [(c.path, c.physical_type, str(c.logical_type)) for c in schema]
@@ -32,37 +38,51 @@ def _schema_hash(path: Path) -> str:
 
 @dataclass
 class FileSchemas:
-    """Schema fingerprints of data files, carried from one catalog build to the next."""
+    """Schema fingerprints per partition, carried from one catalog build to the next."""
 
     root: Path
-    known: dict[DataFile, str] = field(default_factory=dict)
-    seen: dict[DataFile, str] = field(default_factory=dict)
+    known: dict[PartitionKey, tuple[str, ...]] = field(default_factory=dict)
+    seen: dict[PartitionKey, tuple[str, ...]] = field(default_factory=dict)
 
     @classmethod
-    def of_rows(cls, root: Path, rows: list[tuple[str, int, int, str]]) -> FileSchemas:
-        """From the rows (path, size, mtime_ns, schema_hash) of an earlier :meth:`save`."""
-        return cls(root, {DataFile(p, s, m): h for p, s, m, h in rows
-                          if h.startswith(f"{_HASH_VERSION}-")})
+    def of_rows(cls, root: Path, rows: list[tuple[str, int, int, list[str]]]) -> FileSchemas:
+        """From the rows (path, mtime_ns, inode, schema hashes) of an earlier :meth:`save`."""
+        return cls(root, {(p, m, i): tuple(h) for p, m, i, h in rows
+                          if all(x.startswith(f"{_HASH_VERSION}-") for x in h)})
 
-    def hash_of(self, file: DataFile) -> str:
-        if file not in self.seen:
-            known = self.known.get(file)
-            self.seen[file] = known if known is not None else _schema_hash(self.root / file.path)
-        return self.seen[file]
-
-    def differ(self, files: list[DataFile]) -> bool:
-        """Whether ``files`` do not all share one schema."""
-        return len({self.hash_of(f) for f in files}) > 1
+    def table_schemas(self, warehouse: Warehouse, table: str) -> set[str]:
+        """The schema fingerprints of the table's data files (empty: it has none)."""
+        directory = warehouse.table_dir(table)
+        if not directory.is_dir():
+            return set()
+        prefix = len(str(self.root)) + 1
+        found: set[str] = set()
+        with os.scandir(directory) as partitions:
+            for partition in partitions:
+                if parse_partition_name(partition.name) is None or not partition.is_dir():
+                    continue
+                info = partition.stat()
+                key = (partition.path[prefix:], info.st_mtime_ns, info.st_ino)
+                if key not in self.seen:
+                    self.seen[key] = self.known.get(key) or _partition_hashes(partition.path)
+                found.update(self.seen[key])
+        return found
 
     def save(self, con: duckdb.DuckDBPyConnection) -> None:
-        """Write the fingerprints of the files seen in this build into the new catalog."""
-        seen = sorted(self.seen.items(), key=lambda item: item[0].path)
+        """Write the fingerprints of the partitions seen in this build into the new catalog."""
+        seen = sorted(self.seen.items())
         table = pa.table({
-            "path": pa.array([f.path for f, _ in seen], pa.string()),
-            "size": pa.array([f.size for f, _ in seen], pa.int64()),
-            "mtime_ns": pa.array([f.mtime_ns for f, _ in seen], pa.int64()),
-            "schema_hash": pa.array([h for _, h in seen], pa.string()),
+            "path": pa.array([k[0] for k, _ in seen], pa.string()),
+            "mtime_ns": pa.array([k[1] for k, _ in seen], pa.int64()),
+            "inode": pa.array([k[2] for k, _ in seen], pa.int64()),
+            "schema_hashes": pa.array([list(h) for _, h in seen], pa.list_(pa.string())),
         })
-        con.register("_files", table)
-        con.execute(f"CREATE TABLE {CACHE_TABLE} AS SELECT * FROM _files")
-        con.unregister("_files")
+        con.register("_partitions", table)
+        con.execute(f"CREATE TABLE {CACHE_TABLE} AS SELECT * FROM _partitions")
+        con.unregister("_partitions")
+
+
+def _partition_hashes(directory: str) -> tuple[str, ...]:
+    with os.scandir(directory) as entries:
+        files = sorted(e.path for e in entries if e.name.endswith(".parquet") and e.is_file())
+    return tuple(sorted({_schema_hash(path) for path in files}))

@@ -186,8 +186,8 @@ class Warehouse:
 
     def data_files(self, table: str) -> list[DataFile]:
         """Every data file of ``table`` (``date=*/*.parquet``), sorted by path."""
-        files = [DataFile(os.path.relpath(entry.path, self.root), info.st_size,
-                          info.st_mtime_ns)
+        prefix = len(str(self.root)) + 1  # entries lie under the (absolute) root
+        files = [DataFile(entry.path[prefix:], info.st_size, info.st_mtime_ns)
                  for _, entry in self._data_entries(table) for info in [entry.stat()]]
         return sorted(files, key=lambda f: f.path)
 

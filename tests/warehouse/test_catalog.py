@@ -107,12 +107,21 @@ def test_views_read_by_name_only_where_file_schemas_differ(warehouse: Warehouse)
     assert got == [{"doc_id": "old", "count": None}]
     assert query(warehouse, "SELECT sum(count) AS n FROM codeword_counts").to_pylist() == [
         {"n": 8}]
-    # The footers read are kept in the catalog, one row per data file.
+    # The schemas read are kept in the catalog, one row per partition directory.
     import duckdb
 
     con = duckdb.connect(str(warehouse.catalog_path), read_only=True)
     try:
-        kept = con.execute("SELECT count(*) FROM catalog_files").fetchone()[0]
+        kept = dict(con.execute("SELECT path, len(schema_hashes) FROM catalog_partitions"
+                                ).fetchall())
     finally:
         con.close()
-    assert kept == len([f for name in TABLES for f in warehouse.data_files(name)])
+    partitions = {f"lake/{name}/date={d}": 1 for name in TABLES for d in warehouse.partitions(name)}
+    assert kept == partitions
+    # Rewriting the old partition with today's schema makes the view read by position again.
+    warehouse.write_partition("codeword_counts", "2026-12-06", pa.table({
+        "doc_id": ["old"], "codeword_id": [9], "count": [2]}))
+    build_catalog(warehouse)
+    assert "union_by_name" not in _view_sql(warehouse, "codeword_counts")
+    assert query(warehouse, "SELECT sum(count) AS n FROM codeword_counts").to_pylist() == [
+        {"n": 10}]
