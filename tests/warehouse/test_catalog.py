@@ -125,3 +125,15 @@ def test_views_read_by_name_only_where_file_schemas_differ(warehouse: Warehouse)
     assert "union_by_name" not in _view_sql(warehouse, "codeword_counts")
     assert query(warehouse, "SELECT sum(count) AS n FROM codeword_counts").to_pylist() == [
         {"n": 10}]
+
+
+def test_a_garbage_catalog_is_rebuilt_from_the_lake(warehouse: Warehouse) -> None:
+    _fill(warehouse)
+    build_catalog(warehouse)
+    warehouse.catalog_path.write_bytes(b"not a duckdb file at all" * 100)
+    assert query(warehouse, "SELECT count(*) AS n FROM codeword_counts").to_pylist() == [
+        {"n": 8}]
+    # A catalog cut short is treated the same way.
+    data = warehouse.catalog_path.read_bytes()
+    warehouse.catalog_path.write_bytes(data[: len(data) // 3])
+    assert query(warehouse, "SELECT count(*) AS n FROM dead_letters").to_pylist() == [{"n": 1}]
