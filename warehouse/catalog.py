@@ -186,8 +186,13 @@ def query(warehouse: Warehouse, sql: str, time_zone: str = "UTC",
     if not statements:
         raise QueryError("the query is empty")
     path = ensure_catalog(warehouse)
-    con = duckdb.connect(str(path), read_only=True, config=_OFFLINE)
+    # A database of its own for every query, with the catalog attached: connections to one
+    # database file in a process share its settings, and the sandbox locks them, so a second
+    # query running beside the first (a thread, a report) could not set its own time zone.
+    con = duckdb.connect(":memory:", config=_OFFLINE)
     try:
+        con.execute(f"ATTACH {_quote(str(path))} AS catalog (READ_ONLY)")
+        con.execute("USE catalog")
         con.execute(f"SET TimeZone = {_quote(time_zone)}")
         confine(con, [warehouse.lake_dir, warehouse.runs_dir, *allow_files])
         for statement in statements[:-1]:

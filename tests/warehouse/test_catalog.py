@@ -137,3 +137,43 @@ def test_a_garbage_catalog_is_rebuilt_from_the_lake(warehouse: Warehouse) -> Non
     data = warehouse.catalog_path.read_bytes()
     warehouse.catalog_path.write_bytes(data[: len(data) // 3])
     assert query(warehouse, "SELECT count(*) AS n FROM dead_letters").to_pylist() == [{"n": 1}]
+
+
+def test_readers_during_swaps_see_the_old_or_the_new_partition(warehouse: Warehouse) -> None:
+    """Queries running beside each other and beside a writer that replaces a partition over
+    and over: each sees one whole version, and none fails (each has a database of its own)."""
+    import threading
+
+    n = 20_000
+
+    def write(version: int) -> None:
+        warehouse.write_partition("codeword_counts", "2026-12-07", pa.table({
+            "doc_id": [f"d{i}" for i in range(n)], "codeword_id": list(range(n)),
+            "count": [version] * n}))
+
+    write(1)
+    build_catalog(warehouse)
+    errors: list[str] = []
+    seen: set[tuple] = set()
+    done = threading.Event()
+
+    def read() -> None:
+        while not done.is_set():
+            try:
+                row = query(warehouse, "SELECT min(count) AS lo, max(count) AS hi, count(*) AS n "
+                                       "FROM codeword_counts", "America/New_York").to_pylist()[0]
+                seen.add((row["lo"], row["hi"], row["n"]))
+            except Exception as err:  # any failure is what the test is looking for
+                errors.append(str(err))
+
+    readers = [threading.Thread(target=read) for _ in range(2)]
+    for reader in readers:
+        reader.start()
+    for version in range(2, 40):
+        write(version)
+    done.set()
+    for reader in readers:
+        reader.join()
+    assert errors == []
+    assert len(seen) > 1  # the readers did run across the swaps
+    assert all(lo == hi and rows == n for lo, hi, rows in seen)
