@@ -111,36 +111,33 @@ def build_catalog(warehouse: Warehouse) -> CatalogSummary:
     return CatalogSummary(target, tuple(views), tuple(empty))
 
 
-def _catalog_info(path: Path) -> tuple[str, list[str]] | None:
-    """(warehouse root, tables with views) recorded in a catalog file, or None if unreadable."""
+def _catalog_rows(path: Path, sql: str) -> list[tuple] | None:
+    """The rows of ``sql`` over a catalog file opened read-only; None if it is missing,
+    unreadable or lacks what ``sql`` asks for (the catalog is rebuilt then)."""
+    if not path.is_file():
+        return None
     try:
         con = duckdb.connect(str(path), read_only=True, config=_OFFLINE)
     except duckdb.Error:
         return None
     try:
-        row = con.execute("SELECT warehouse_root, views FROM catalog_info").fetchone()
-        return (row[0], list(row[1])) if row else None
+        return con.execute(sql).fetchall()
     except duckdb.Error:
         return None
     finally:
         con.close()
+
+
+def _catalog_info(path: Path) -> tuple[str, list[str]] | None:
+    """(warehouse root, tables with views) recorded in a catalog file, or None if unreadable."""
+    rows = _catalog_rows(path, "SELECT warehouse_root, views FROM catalog_info")
+    return (rows[0][0], list(rows[0][1])) if rows else None
 
 
 def _cached_schemas(path: Path) -> list[tuple[str, int, int, list[str]]]:
     """The partition schema rows kept in a catalog file (none if missing or unreadable)."""
-    if not path.is_file():
-        return []
-    try:
-        con = duckdb.connect(str(path), read_only=True, config=_OFFLINE)
-    except duckdb.Error:
-        return []
-    try:
-        return con.execute(f"SELECT path, mtime_ns, inode, schema_hashes FROM {CACHE_TABLE}"
-                           ).fetchall()
-    except duckdb.Error:
-        return []
-    finally:
-        con.close()
+    return _catalog_rows(path, f"SELECT path, mtime_ns, inode, schema_hashes FROM {CACHE_TABLE}"
+                         ) or []
 
 
 def _tables_with_data(warehouse: Warehouse) -> list[str]:
@@ -158,7 +155,7 @@ def ensure_catalog(warehouse: Warehouse) -> Path:
     swapped in by one rename.
     """
     path = warehouse.catalog_path
-    info = _catalog_info(path) if path.is_file() else None
+    info = _catalog_info(path)
     if info != (str(warehouse.root), _tables_with_data(warehouse)):
         build_catalog(warehouse)
     return path
