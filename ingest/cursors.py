@@ -101,14 +101,18 @@ class Cursors:
     def doubles(self, count: int, live: np.ndarray | None = None) -> np.ndarray:
         """``count`` float64 per message, shape (n, count)."""
         at = self._take(8 * count, 8, live)
-        if len(self.data) < 8:
+        if len(self.data) < 8 * count:
+            # No message fits in so short a buffer (all were flagged), and the offset 0 given
+            # for the others would read past its end.
             return np.zeros((len(at), count))
         return window(self.data, np.dtype("<f8"))[at[:, None] + 8 * np.arange(count)]
 
-    def count(self, live: np.ndarray | None = None) -> np.ndarray:
-        """A sequence length (uint32) per message, as int64; implausible ones are flagged."""
+    def count(self, live: np.ndarray | None = None, min_size: int = 1) -> np.ndarray:
+        """A sequence length (uint32) per message, as int64; implausible ones are flagged: past
+        :data:`MAX_SEQUENCE`, or more elements of at least ``min_size`` bytes than the bytes
+        left hold (a corrupt count must not drive a decoder's loop over the elements)."""
         n = self.scalar("<u4", live).astype(np.int64)
-        self.ok &= n <= MAX_SEQUENCE
+        self.ok &= (n <= MAX_SEQUENCE) & (n * min_size <= self.end - self.cursor)
         return np.where(self.ok, n, 0)
 
     def string(self, live: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

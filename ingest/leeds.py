@@ -27,6 +27,8 @@ SKELETON_TOPIC = "leeds/skeleton"
 ROBOT_TOPIC = "leeds/robot"
 CAMERA_FRAME = "leeds/camera_optical"
 _FRAME_NUMBER = re.compile(r"_(\d+)\.txt$")
+_INT64 = (-(2**63), 2**63 - 1)
+_INT32 = (-(2**31), 2**31 - 1)
 
 
 class LeedsFormatError(ValueError):
@@ -40,20 +42,33 @@ def _frame_number(path: Path) -> int:
     return int(match.group(1))
 
 
+def _read_text(path: Path) -> str:
+    """The text of a Leeds file, which is ASCII: bytes that are not UTF-8 are a format error."""
+    try:
+        return path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise LeedsFormatError(f"{path.name}: not text (byte {err.start} is not UTF-8)") from None
+
+
 def parse_time(line: str, where: str) -> int:
-    """``time:<secs>.<nsecs>`` -> nanoseconds; nsecs is the integer after the dot."""
+    """``time:<secs>.<nsecs>`` -> nanoseconds; nsecs is the integer after the dot, below 10**9.
+    A time that int64 nanoseconds cannot hold is a format error."""
     if not line.startswith("time:"):
         raise LeedsFormatError(f"{where}: first line is {line!r}, expected 'time:<secs>.<nsecs>'")
     secs, _, nsecs = line[5:].strip().partition(".")
     try:
-        return int(secs) * 1_000_000_000 + (int(nsecs) if nsecs else 0)
+        sub = int(nsecs) if nsecs else 0
+        time_ns = int(secs) * 1_000_000_000 + sub
     except ValueError:
         raise LeedsFormatError(f"{where}: bad time {line!r}") from None
+    if not 0 <= sub < 1_000_000_000 or not _INT64[0] <= time_ns <= _INT64[1]:
+        raise LeedsFormatError(f"{where}: time {line[:40]!r} out of range")
+    return time_ns
 
 
 def parse_skeleton_file(path: Path) -> tuple[int, list[str], np.ndarray]:
     """(time in ns, joint names, array (n_joints, 4) of x, y, z, confidence) of one file."""
-    lines = [line.strip() for line in path.read_text().splitlines() if line.strip()]
+    lines = [line.strip() for line in _read_text(path).splitlines() if line.strip()]
     if not lines:
         raise LeedsFormatError(f"{path.name}: empty file")
     time_ns = parse_time(lines[0], path.name)
@@ -73,7 +88,7 @@ def parse_skeleton_file(path: Path) -> tuple[int, list[str], np.ndarray]:
 def parse_robot_file(path: Path) -> dict[str, float]:
     """``position.x`` ... ``orientation.w``, ``ptu_state.ptu_pan`` ... of one robot file."""
     values, section = {}, ""
-    for line in path.read_text().splitlines():
+    for line in _read_text(path).splitlines():
         key, colon, value = line.strip().partition(":")
         if not key:
             continue
@@ -155,7 +170,7 @@ def _annotations(result: SourceResult, path: Path, uuid: str, times: dict[int, i
                  options: IngestOptions) -> pa.Table:
     numbers = sorted(times)
     rows = []
-    for line in path.read_text().splitlines():
+    for line in _read_text(path).splitlines():
         if not line.strip():
             continue
         try:
@@ -164,6 +179,8 @@ def _annotations(result: SourceResult, path: Path, uuid: str, times: dict[int, i
         except ValueError:
             raise LeedsFormatError(f"labels.txt: {line!r} is not '<n>:<label>:<start>,<end>'")\
                 from None
+        if not all(_INT32[0] <= frame - 1 <= _INT32[1] for frame in (start, end)):
+            raise LeedsFormatError(f"labels.txt: {line[:60]!r} has a frame out of range")
         first = min(max(start, numbers[0]), numbers[-1])
         last = min(max(end, numbers[0]), numbers[-1])
         rows.append({"annotation_id": f"{result.file_id}-{index}", "file_id": result.file_id,
@@ -171,5 +188,6 @@ def _annotations(result: SourceResult, path: Path, uuid: str, times: dict[int, i
                      "end_frame": end - 1, "start_ns": times.get(first),
                      "end_ns": times.get(last)})
     table = pa.Table.from_pylist(rows, schema=TABLES["annotations"].schema)
-    when = [r["start_ns"] or numbers[0] for r in rows] or []
+    # A clip that starts at a frame whose file did not parse is dated by the first frame's time.
+    when = [r["start_ns"] if r["start_ns"] is not None else times[numbers[0]] for r in rows]
     return table.append_column("date", local_dates(np.array(when, np.int64), options.time_zone))

@@ -15,14 +15,17 @@ A chunk whose decompression or CRC check fails is skipped with a warning and the
 are still read. Damage to the framing itself (a length past the end of the file, a truncated
 record) ends the read with :class:`DamagedSourceError`.
 
-The mapping covers the file's size when the read starts: a file that grows meanwhile is read up
-to that size. A file truncated by another process while it is read faults the mapping (SIGBUS)
-and kills the process reading it, which ends the ingest run without a ``raw_files`` row for the
-source, so the next run reads it again; upload into the inbox under a temporary name, then rename.
+The file is read with ``pread`` a block at a time, never memory-mapped: a file that another
+process truncates while it is read would fault a mapping (SIGBUS) and kill the process, where a
+read just comes back short. The read covers the file's size when it starts (a file that grows
+meanwhile is read up to that size); one that shrinks ends the read with a
+:class:`DamagedSourceError` that says so, and keeps the messages before the cut. A file
+replaced by a rename is read whole as it was when opened.
 """
 
 from __future__ import annotations
 
+import os
 import struct
 import zlib
 from collections.abc import Iterator
@@ -56,6 +59,8 @@ _CHUNK_HEAD = struct.Struct("<QQQI")  # start time, end time, uncompressed size,
 _ENCODINGS = {"cdr": "cdr", "ros1": "ros1", "json": "json"}
 _PARSED = (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.HEADER)
 _MESSAGE_FIELDS = MESSAGE_PREFIX - RECORD_HEADER.size  # bytes of a message body before the data
+_INT64_MAX = 2**63 - 1  # the latest log time a table holds, nanoseconds
+_BLOCK = 16 << 20  # bytes read at once; a longer record (a big chunk) is read whole
 
 
 class McapReader:
@@ -75,12 +80,14 @@ class McapReader:
         return list(self._warnings)
 
     def batches(self) -> Iterator[MessageBatch]:
-        size = self.path.stat().st_size
-        # np.memmap owns its mapping: batches of unchunked messages may point into it.
-        data = np.memmap(self.path, np.uint8, mode="r") if size else np.zeros(0, np.uint8)
-        if bytes(data[: len(MAGIC)]) != MAGIC:
+        with open(self.path, "rb") as handle:
+            yield from self._walk(_FileBytes(self.path, handle.fileno()))
+
+    def _walk(self, data: _FileBytes) -> Iterator[MessageBatch]:
+        """The top-level records of the file, one by one (a chunk's messages at once)."""
+        size = data.size
+        if size < len(MAGIC) or bytes(data.span(0, len(MAGIC))) != MAGIC:
             raise DamagedSourceError(self.path, "no MCAP magic at the start")
-        heads = window(data, RECORD_HEADS)
         # The last chunk, held back until the MessageIndex records after it have been seen.
         pending: tuple[int, np.ndarray] | None = None
         hints: list[np.ndarray] = []
@@ -92,14 +99,16 @@ class McapReader:
                     raise DamagedSourceError(self.path, f"ends at byte {offset} without a footer")
                 if pos + RECORD_HEADER.size > size:
                     raise DamagedSourceError(self.path, f"truncated record at byte {offset}")
-                opcode, length = RECORD_HEADER.unpack_from(data, pos)
+                opcode, length = RECORD_HEADER.unpack_from(
+                    data.span(pos, pos + RECORD_HEADER.size))
                 body, pos = pos + RECORD_HEADER.size, pos + RECORD_HEADER.size + length
                 if pos > size:
                     raise DamagedSourceError(
                         self.path, f"record at byte {offset} claims {length} bytes, past the end")
                 if opcode == Opcode.MESSAGE_INDEX:
                     if pending is not None:
-                        hints.append(hint_offsets(data, body, pos))
+                        index = data.span(body, pos)
+                        hints.append(hint_offsets(index, 0, len(index)))
                     continue
                 if pending is not None:
                     chunk, pending = pending, None
@@ -108,19 +117,20 @@ class McapReader:
                 if opcode == Opcode.FOOTER:
                     return
                 if opcode == Opcode.CHUNK:
-                    pending = self._open_chunk(data, offset, body, pos)
+                    pending = self._open_chunk(data.span(body, pos), offset)
                 elif opcode == Opcode.MESSAGE:
                     if length + RECORD_HEADER.size < MESSAGE_PREFIX:
                         raise DamagedSourceError(self.path, f"bad record at byte {offset}: "
                                                  "a message shorter than its header")
-                    # An unchunked file: the run of same-size messages from here, at once.
+                    # An unchunked file: the run of same-size messages from here, at once (as
+                    # far as the block read holds; the walk goes on from where the run stops).
                     record = pos - offset
-                    count = same_size_run(data, heads, offset, record)
+                    run = data.span_from(offset, record)
+                    count = same_size_run(run, window(run, RECORD_HEADS), 0, record)
                     pos = offset + record * count
-                    yield from self._batches(data, offset + record * np.arange(count,
-                                                                               dtype=np.int64))
+                    yield from self._batches(run, record * np.arange(count, dtype=np.int64))
                 elif opcode in _PARSED:
-                    self._parse(offset, opcode, data[body:pos])
+                    self._parse(offset, opcode, data.span(body, pos))
                 # Indexes, statistics, attachments: not needed.
         except DamagedSourceError:
             if pending is not None:  # a whole chunk before the damage: its messages count
@@ -128,11 +138,11 @@ class McapReader:
                 yield from self._chunk_batches(*chunk, hints)
             raise
 
-    def _open_chunk(self, data: np.ndarray, offset: int, body: int,
-                    stop: int) -> tuple[int, np.ndarray] | None:
-        """The decompressed records of the chunk at byte ``offset``, or None (and a warning)."""
+    def _open_chunk(self, body: np.ndarray, offset: int) -> tuple[int, np.ndarray] | None:
+        """The decompressed records of the chunk at byte ``offset`` whose body is ``body``,
+        or None (and a warning)."""
         try:
-            return offset, self._decompress(data, body, stop)
+            return offset, self._decompress(body)
         except _ChunkError as err:
             self._warnings.append(f"skipped a corrupt chunk at byte {offset}: {err}")
             return None
@@ -157,6 +167,15 @@ class McapReader:
         if not len(starts):
             return
         heads = window(data, MESSAGE_HEADS)[starts]
+        late = heads["log_time"] > _INT64_MAX
+        if late.any():
+            # Times are uint64 in MCAP and int64 nanoseconds in every table: past 2**63 they
+            # would wrap round to before 1970.
+            self._warnings.append(f"skipped {int(late.sum())} messages whose log time is past "
+                                  "the year 2262 (a damaged time)")
+            heads, starts = heads[~late], starts[~late]
+            if not len(starts):
+                return
         channels = heads["channel_id"]
         if (channels == channels[0]).all():
             order: list[int] = [int(channels[0])]
@@ -195,13 +214,14 @@ class McapReader:
         self._connections[channel.id] = Connection(channel.id, channel.topic,
                                                    normalise_msgtype(name), encoding, definition)
 
-    def _decompress(self, data: np.ndarray, body: int, stop: int) -> np.ndarray:
-        """The records of the Chunk record whose body is ``data[body:stop]``, decompressed and
+    def _decompress(self, data: np.ndarray) -> np.ndarray:
+        """The records of the Chunk record whose body is ``data`` (uint8), decompressed and
         CRC-checked, as uint8. The body is parsed here rather than with ``mcap.records.Chunk``,
         which would copy the compressed bytes twice."""
+        stop = len(data)
         try:
-            _, _, size, crc = _CHUNK_HEAD.unpack_from(data, body)
-            at = body + _CHUNK_HEAD.size
+            _, _, size, crc = _CHUNK_HEAD.unpack_from(data, 0)
+            at = _CHUNK_HEAD.size
             (name_length,) = struct.unpack_from("<I", data, at)
             compression = bytes(data[at + 4 : at + 4 + name_length]).decode()
             at += 4 + name_length
@@ -232,3 +252,43 @@ class McapReader:
 
 class _ChunkError(Exception):
     """A chunk that cannot be used; the chunks after it still can."""
+
+
+class _FileBytes:
+    """The bytes of an open file, read with ``pread`` a block at a time.
+
+    ``span`` and ``span_from`` return uint8 arrays over the block that holds the range asked
+    for, reading a new block (at least :data:`_BLOCK` bytes, or the whole range) when the one
+    held does not. Arrays handed out keep their block alive, so batches may point into them.
+    """
+
+    def __init__(self, path: Path, fd: int) -> None:
+        self.path = path
+        self.size = os.fstat(fd).st_size
+        self._fd = fd
+        self._base = 0
+        self._block = np.zeros(0, np.uint8)
+
+    def span(self, start: int, stop: int) -> np.ndarray:
+        """Bytes ``[start, stop)`` of the file; ``stop`` at most :attr:`size`."""
+        return self.span_from(start, stop - start)[: stop - start]
+
+    def span_from(self, start: int, length: int) -> np.ndarray:
+        """Bytes from ``start`` to the end of the block that holds ``[start, start + length)``."""
+        if start < self._base or start + length > self._base + len(self._block):
+            self._read(start, max(length, min(_BLOCK, self.size - start)))
+        return self._block[start - self._base :]
+
+    def _read(self, start: int, length: int) -> None:
+        block = bytearray(length)
+        done = 0
+        while done < length:
+            got = os.preadv(self._fd, [memoryview(block)[done:]], start + done)
+            if got == 0:
+                now = os.fstat(self._fd).st_size
+                raise DamagedSourceError(
+                    self.path, f"the file shrank from {self.size} to {now} bytes while it was "
+                    f"read (at byte {start + done}); another process truncated or is rewriting "
+                    "it: copy logs in under a temporary name and rename them when complete")
+            done += got
+        self._base, self._block = start, np.frombuffer(block, np.uint8)

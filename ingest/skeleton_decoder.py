@@ -28,6 +28,8 @@ from ingest.reader import Payloads
 from ingest.skeleton_layout import decode_layout, layout_of
 
 _LAYOUTS_PER_LENGTH = 8
+# The fewest bytes a serialised Joint takes: a string's length, a Pose of 7 float64, a float32.
+_MIN_JOINT_BYTES = 4 + 56 + 4
 
 
 @dataclass(frozen=True)
@@ -70,7 +72,7 @@ def _decode_general(messages: list[bytes], ros1: bool) -> SkeletonColumns:
     frame_at, frame_len = buf.string()
     uuid_at, uuid_len = buf.string()
     user_id = buf.scalar("<i4")
-    n_joints = buf.count()
+    n_joints = buf.count(min_size=_MIN_JOINT_BYTES)
 
     # The common case: every message has the same number of joints. Messages with another
     # count go to the generic decoder rather than complicating the gather.

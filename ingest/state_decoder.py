@@ -34,6 +34,9 @@ TYPES_BY_ROLE = {
     Role.ROBOT_POSE: frozenset({"geometry_msgs/msg/PoseStamped"}),
     Role.JOINT_STATES: frozenset({"sensor_msgs/msg/JointState"}),
 }
+# The fewest bytes a serialised TransformStamped takes: a header's stamp and frame id length, a
+# child frame id length, a Transform of 7 float64.
+_MIN_TRANSFORM_BYTES = 8 + 4 + 4 + 56
 
 
 @dataclass(frozen=True)
@@ -71,7 +74,7 @@ def _per_element(count: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 
 def _tf(c: Cursors) -> tuple[np.ndarray, dict[str, pa.Array]]:
-    count = c.count()
+    count = c.count(min_size=_MIN_TRANSFORM_BYTES)
     width = int(count[c.ok].max()) if c.ok.any() else 0
     n = len(c)
     stamp = np.zeros((n, width), np.int64)
@@ -118,7 +121,7 @@ def _robot_pose(c: Cursors) -> tuple[np.ndarray, dict[str, pa.Array]]:
 def _joint_states(c: Cursors) -> tuple[np.ndarray, dict[str, pa.Array]]:
     stamp = c.header_stamp()
     c.string()  # frame_id: not kept
-    count = c.count()
+    count = c.count(min_size=4)  # each name at least its string's length
     width = int(count[c.ok].max()) if c.ok.any() else 0
     names = np.zeros((len(c), width, 2), np.int64)
     for k in range(width):
