@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from typing import IO, Any
 
 import numpy as np
@@ -69,8 +70,13 @@ def read_state(source: str | os.PathLike[str] | IO[bytes]) -> dict[str, Any]:
     Raises
     ------
     BadStateError
-        If the file is not a VB state of this format.
+        If the file is not a VB state of this format, or is cut short or damaged.
     """
+    if (isinstance(source, str | os.PathLike) and os.path.isfile(source)
+            and not zipfile.is_zipfile(source)):
+        # numpy would take it for a pickle, and say to load it unsafely.
+        raise BadStateError(source, "not a readable .npz file: no zip archive (cut short, or "
+                                    "overwritten)")
     try:
         with np.load(source, allow_pickle=False) as archive:
             missing = [key for key in (*ARRAY_KEYS, "meta") if key not in archive.files]
@@ -78,7 +84,8 @@ def read_state(source: str | os.PathLike[str] | IO[bytes]) -> dict[str, Any]:
                 raise BadStateError(source, f"missing {missing!r}")
             meta = json.loads(str(archive["meta"]))
             arrays = {key: archive[key] for key in ARRAY_KEYS}
-    except (OSError, ValueError) as err:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        # BadZipFile: a member cut short or changed (its CRC-32 no longer matches).
         raise BadStateError(source, f"not a readable .npz file ({err})") from err
     if meta.get("format") != STATE_FORMAT:
         raise BadStateError(source, f"format {meta.get('format')!r}, expected {STATE_FORMAT!r}")
@@ -88,4 +95,8 @@ def read_state(source: str | os.PathLike[str] | IO[bytes]) -> dict[str, Any]:
             raise BadStateError(source, f"{key!r} has dtype {value.dtype}, expected "
                                         f"{np.dtype(_ARRAY_DTYPES[key])}")
         state[key] = value
+    n_topics, n_codewords = state["lambda"].shape if state["lambda"].ndim == 2 else (-1, -1)
+    if (state["vocabulary"].shape != (n_codewords,) or state["topic_ids"].shape != (n_topics,)
+            or state["usage"].shape != (n_topics,)):
+        raise BadStateError(source, "lambda, vocabulary, topic_ids and usage disagree in shape")
     return state

@@ -2,12 +2,14 @@
 
 Every error the project raises on purpose (:class:`warehouse.errors.AwhError`) is printed as one
 line on stderr with exit status 1; anything else is a bug, printed as one line too unless
-``--debug`` asks for the traceback.
+``--debug`` asks for the traceback. Ctrl-C exits with 130, and SIGTERM or SIGHUP stop the command
+cleanly (:mod:`pipeline.signals`) with 128 + the signal's number.
 """
 
 from __future__ import annotations
 
 import logging
+import shlex
 import sys
 from pathlib import Path
 
@@ -15,6 +17,7 @@ import click
 
 from pipeline.cli_options import executor_options, parse_date, quiet_period_option
 from pipeline.cli_options import executor_spec as _executor_spec
+from pipeline.signals import Stopped, stop_on_signals
 from warehouse.errors import AwhError
 
 EXIT_ERROR = 1
@@ -302,71 +305,6 @@ def backfill(state: CliState, start, end, inbox: Path | None, quiet_period: floa
     click.echo(f"backfilled {len(nights)} nights, {start} .. {end}")
 
 
-@cli.group(invoke_without_command=True)
-@click.option("--date", "date", callback=parse_date, default=None,
-              help="Learn the key objects of this date, YYYY-MM-DD.")
-@click.option("--evaluate", "evaluate_file", type=click.Path(path_type=Path), metavar="FILE",
-              default=None, help="Then compare the learned set with this manual file (YAML or "
-              "CSV) and keep the figures in `evaluations`.")
-@click.pass_context
-def objects(ctx: click.Context, date, evaluate_file: Path | None) -> None:
-    """Key objects: learn them (--date D), evaluate them, or import the manual set."""
-    if ctx.invoked_subcommand is not None:
-        if date is not None or evaluate_file is not None:
-            raise click.UsageError("--date and --evaluate belong to `awh objects` itself; "
-                                   "give the subcommand its own options")
-        return
-    if date is None:
-        raise click.UsageError("give --date D to learn the key objects of D, or a subcommand "
-                               "(`awh objects import FILE`)")
-    from pipeline.objects_learn import evaluate_objects, learn_objects
-    from pipeline.workspace import open_warehouse, stage_run
-
-    state: CliState = ctx.obj
-    warehouse, config_ = open_warehouse(state.root)
-    with stage_run(warehouse, "objects", date) as run:
-        summary = learn_objects(run, config_, date)
-        result = evaluate_objects(run, config_, date, evaluate_file) if evaluate_file else None
-    for reason in summary.skipped_clouds:
-        click.echo(f"  skipped: {reason}")
-    if summary.kept_map_of is not None:
-        click.echo(f"no usable sweeps on {date}: kept the learned map of {summary.kept_map_of}")
-    else:
-        click.echo(f"learned key objects of {date}: {summary.clouds} clouds, "
-                   f"{summary.fused_points:,} points ({summary.downsampled_points:,} after the "
-                   f"voxel grid), {summary.planes} planes removed, {summary.candidates} "
-                   f"candidates ({summary.new_ids} new, {summary.carried} carried over, "
-                   f"{summary.merged} merges dropped), {summary.kept} kept; "
-                   f"{summary.hand_samples:,} hand samples from "
-                   f"{summary.poses_from}; {summary.seconds:.1f} s")
-    if result is not None:
-        error = (f"{result.position_error_m:.3f} m" if result.matched else "n/a")
-        click.echo(f"evaluated against {evaluate_file}: {result.matched} of "
-                   f"{result.n_reference} matched within {config_.objects.evaluation_radius_m} "
-                   f"m; precision {result.precision:.2f}, recall {result.recall:.2f}, mean "
-                   f"position error {error}")
-
-
-@objects.command("import")
-@click.argument("file", type=click.Path(path_type=Path))
-@click.option("--date", "date", callback=parse_date, default=None,
-              help="Map date of the set (default: today).")
-@pass_state
-def objects_import(state: CliState, file: Path, date) -> None:
-    """Import a YAML or CSV file of named key objects as the manual set."""
-    import datetime as dt
-
-    from pipeline.objects import import_manual_objects
-    from pipeline.workspace import open_warehouse, stage_run
-
-    warehouse, _ = open_warehouse(state.root)
-    date = date or dt.datetime.now(dt.UTC).date()
-    with stage_run(warehouse, "objects_import", date) as run:
-        imported = import_manual_objects(run, file, date)
-    click.echo(f"imported {len(imported)} manual key objects for {date}: "
-               + ", ".join(o.name for o in imported))
-
-
 @cli.group()
 def config() -> None:
     """Show the configuration."""
@@ -389,7 +327,12 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
     debug = "--debug" in args
     try:
-        cli.main(args=args, prog_name="awh", standalone_mode=False)
+        with stop_on_signals():
+            cli.main(args=args, prog_name="awh", standalone_mode=False)
+    except Stopped as stop:
+        # A stop is no bug: one line, even with --debug, and the cleanup has run.
+        click.echo(f"awh: {stop.message(shlex.join(['awh', *args]))}", err=True)
+        return stop.exit_status
     except click.exceptions.Abort:
         click.echo("awh: interrupted", err=True)
         return EXIT_INTERRUPTED
@@ -422,10 +365,14 @@ def main(argv: list[str] | None = None) -> int:
 
 def _register_command_groups() -> None:
     """Command groups that live in their own modules (their heavy imports stay lazy)."""
+    from pipeline.cli_check import check
     from pipeline.cli_experiment import experiment
+    from pipeline.cli_objects import objects
     from pipeline.cli_report import report
 
+    cli.add_command(check)
     cli.add_command(experiment)
+    cli.add_command(objects)
     cli.add_command(report)
 
 

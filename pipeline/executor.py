@@ -26,6 +26,7 @@ from types import TracebackType
 from typing import Any, ClassVar, Protocol
 
 from pipeline.errors import PipelineError
+from pipeline.signals import quiet_worker
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +65,10 @@ class Executor(Protocol):
 
     def close(self) -> None: ...
 
+    def terminate(self) -> None:
+        """End the work under way now: the command was interrupted."""
+        ...
+
 
 class SerialExecutor:
     """Runs everything in this process."""
@@ -73,6 +78,9 @@ class SerialExecutor:
             yield function(item)
 
     def close(self) -> None:
+        pass
+
+    def terminate(self) -> None:
         pass
 
 
@@ -86,12 +94,27 @@ class PoolExecutor:
     def imap(self, function: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
         if self._pool is None:
             # Spawned, not forked: a forked worker would inherit the warehouse lock and hold it
-            # after a killed run, locking the warehouse until the orphan exits.
+            # after a killed run, locking the warehouse until the orphan exits. Workers leave
+            # stopping to this process and die with it (:func:`pipeline.signals.quiet_worker`).
             self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                             mp_context=multiprocessing.get_context("spawn"))
+                                             mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=quiet_worker,
+                                             initargs=(os.getpid(),))
         futures = [self._pool.submit(function, item) for item in items]
         for future in futures:
             yield future.result()
+
+    def terminate(self) -> None:
+        """End the workers at once, whatever they run, and drop what waits (the next
+        :meth:`imap` starts new workers). Their writes are atomic: one cut short leaves the
+        file it was replacing as it was."""
+        if self._pool is None:
+            return
+        pool, self._pool = self._pool, None
+        # ProcessPoolExecutor has no public way to end running work before Python 3.14.
+        for process in list(pool._processes.values()):
+            process.kill()
+        pool.shutdown(wait=True, cancel_futures=True)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -138,6 +161,11 @@ class DaskExecutor:
         if self._cluster is not None:
             self._cluster.close()
 
+    def terminate(self) -> None:
+        # Released futures are cancelled by the scheduler; tasks already running on a worker
+        # cannot be ended from here.
+        pass
+
 
 class ManagedExecutor:
     """An executor as a context manager that closes it."""
@@ -150,6 +178,11 @@ class ManagedExecutor:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
+        if exc is not None and not isinstance(exc, Exception):
+            # Ctrl-C or a stop signal (pipeline.signals), raised here or in the stage's own
+            # code: the workers end now, while the stage still holds the lock, not at exit
+            # after finishing everything queued.
+            self.executor.terminate()
         self.executor.close()
 
 
@@ -171,6 +204,9 @@ class SharedPool:
     def close(self) -> None:
         pass  # shut down at exit
 
+    def terminate(self) -> None:
+        self._pool.terminate()
+
 
 class SharedDask:
     """A Dask client (and its LocalCluster) kept for the life of this process, like
@@ -190,6 +226,9 @@ class SharedDask:
 
     def close(self) -> None:
         pass  # closed at exit
+
+    def terminate(self) -> None:
+        self._dask.terminate()
 
     @classmethod
     def close_all(cls) -> None:

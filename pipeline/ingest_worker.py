@@ -18,7 +18,7 @@ import pyarrow as pa
 from ingest.api import IngestOptions, SourceResult, finish, read_source
 from ingest.arrivals import CHANGED_DURING_READ, FileStat, changed_during_read, stat_files
 from ingest.sources import Source, file_id_of
-from warehouse.lake import SOURCE_LEDGER, Warehouse
+from warehouse.lake import SOURCE_LEDGER, Warehouse, parse_partition_name
 
 log = logging.getLogger(__name__)
 
@@ -86,8 +86,11 @@ def ingest_source(task: IngestTask) -> SourceOutcome:
 
     1. read the whole source into memory, then stat its files again: if they moved since
        they were hashed, nothing is written and the source waits;
-    2. remove leftovers of this file_id (an unfinished run, or ``--force``);
-    3. write the new source's bronze files, every table, every date;
+    2. remove this file_id's ``raw_files`` row if it has one (``--force``): from here on a
+       crash leaves the source to be read again;
+    3. write the new source's bronze files, every table, every date, each replacing its old
+       version in one rename; then remove the old files it did not write again (leftovers of
+       an unfinished run, dates the new read no longer has);
     4. remove each superseded source's files, its ``raw_files`` row last;
     5. write the new source's ``raw_files`` row.
 
@@ -109,13 +112,18 @@ def ingest_source(task: IngestTask) -> SourceOutcome:
                                f"{type(err).__name__}: {(str(err).splitlines() or [''])[0]}")
     if changed_during_read(task.stats, stat_files(source.files())):
         return waiting(source.path, CHANGED_DURING_READ, result.format)
-    warehouse.remove_source(file_id)
+    earlier = warehouse.source_files(file_id)
+    warehouse.remove_files([path for table, _, path in earlier if table == SOURCE_LEDGER])
     rows: dict[str, int] = {}
     dates: set[dt.date] = set()
+    written: set[Path] = set()
     raw_files = result.tables.pop(SOURCE_LEDGER)
     for table_name, table in sorted(result.tables.items()):
-        rows[table_name], written = _write_by_date(warehouse, table_name, file_id, table)
-        dates.update(written)
+        rows[table_name], paths = _write_by_date(warehouse, table_name, file_id, table)
+        dates.update(parse_partition_name(path.parent.name) for path in paths)
+        written.update(paths)
+    warehouse.remove_files([path for table, _, path in earlier
+                            if table != SOURCE_LEDGER and path not in written])
     superseded = tuple(old for old in task.supersedes if old != file_id)
     for old in superseded:
         dates.update(remove_superseded(warehouse, old))
@@ -142,18 +150,15 @@ def failed_result(source: Source, sha256: str, options: IngestOptions,
 
 
 def _write_by_date(warehouse: Warehouse, table_name: str, file_id: str,
-                   table: pa.Table) -> tuple[int, list[dt.date]]:
-    """Write a source's table, one file per date partition; return rows and dates."""
+                   table: pa.Table) -> tuple[int, list[Path]]:
+    """Write a source's table, one file per date partition; return its rows and the files."""
     days = table.column("date").combine_chunks().cast(pa.int32()).to_numpy()
     data = table.drop_columns(["date"])
     # One date (the usual case) needs no sort of every row's day.
     unique_days = days[:1] if len(days) and days.min() == days.max() else np.unique(days)
-    dates = []
+    paths = []
     for day in unique_days:
         part = data if len(unique_days) == 1 else data.filter(pa.array(days == day))
         date = dt.date(1970, 1, 1) + dt.timedelta(days=int(day))
-        warehouse.write_source(table_name, date, file_id, part)
-        dates.append(date)
-    return table.num_rows, dates
-
-
+        paths.append(warehouse.write_source(table_name, date, file_id, part))
+    return table.num_rows, paths

@@ -28,14 +28,17 @@ from models.corpus import build_corpus
 from models.gibbs import GibbsLDA
 from models.topic_names import topic_name
 from models.vb import OnlineLDA, VBParams
+from models.vb_state import BadStateError
 from pipeline.config import Config
 from pipeline.errors import PipelineError
 from pipeline.objects import key_objects_for
 from pipeline.workspace import StageRun
 from warehouse.atomic import atomic_write_bytes, atomic_write_with
+from warehouse.damage import Damage, DamagedFileError, snapshot_remedy
 from warehouse.lake import Warehouse, parse_partition_name, partition_name
 from warehouse.ledger import code_version, fingerprint
 from warehouse.tables import TABLES
+from warehouse.write_errors import reported_writes
 
 log = logging.getLogger(__name__)
 
@@ -150,8 +153,11 @@ def _load(warehouse: Warehouse, config: Config, date: dt.date) -> OnlineLDA | No
     if earlier[-1] != date - dt.timedelta(days=1):
         raise MissingUpstreamError(date, earlier[-1])
     # The snapshot holds the random state too: tonight continues exactly where D-1 stopped.
-    return OnlineLDA.load(snapshot_dir(warehouse, earlier[-1]) / STATE_FILE,
-                          device=config.vb.device)
+    path = snapshot_dir(warehouse, earlier[-1]) / STATE_FILE
+    try:
+        return OnlineLDA.load(path, device=config.vb.device)
+    except BadStateError as err:
+        raise DamagedFileError(Damage(path, err.problem, snapshot_remedy(earlier[-1]))) from err
 
 
 def _seed(config: Config, corpus, n_topics: int, date: dt.date) -> OnlineLDA:
@@ -165,12 +171,14 @@ def _seed(config: Config, corpus, n_topics: int, date: dt.date) -> OnlineLDA:
 
 def _save(model: OnlineLDA, warehouse: Warehouse, date: dt.date) -> None:
     target = snapshot_dir(warehouse, date)
-    target.mkdir(parents=True, exist_ok=True)
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as handle:  # a handle: numpy would add ".npz" to a bare name
             model.save(handle)
 
-    atomic_write_with(target / STATE_FILE, write)
+    warehouse.require_root()
+    with reported_writes(target / STATE_FILE):
+        target.mkdir(parents=True, exist_ok=True)
+        atomic_write_with(target / STATE_FILE, write)
     (target / STALE_FILE).unlink(missing_ok=True)
 
 

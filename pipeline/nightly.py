@@ -3,9 +3,9 @@
 ingest (new sources in the inbox) -> learned key objects of D (when the configuration uses
 them) -> transform D -> the online model from D-1 -> activities -> the night's report ->
 catalog. Each stage is its own row in the run ledger; a failure stops the night with the stage
-named and the command that resumes it. ``awh backfill`` runs nights in
-order. Work grows with the night's data, not with the history: only D's partitions are read,
-plus the codebook and the previous snapshot.
+named and the command that resumes it, and so does a stop (SIGTERM, :mod:`pipeline.signals`).
+``awh backfill`` runs nights in order. Work grows with the night's data, not with the history:
+only D's partitions are read, plus the codebook and the previous snapshot.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from pipeline.config import Config
 from pipeline.errors import PipelineError
 from pipeline.executor import ExecutorSpec
 from pipeline.late_data import LateData, mark_late_data, touched_by_ingest
+from pipeline.signals import Stopped
 from pipeline.workspace import StageRun, stage_run
 from warehouse.catalog import build_catalog
 from warehouse.errors import AwhError
@@ -90,7 +91,7 @@ def _report(warehouse: Warehouse, config: Config, date: dt.date) -> Path:
     return write_daily_report(warehouse, config, date)
 
 
-STAGES = ("ingest", "transform", "objects", "model", "activities", "report", "catalog")
+STAGES = ("ingest", "objects", "transform", "model", "activities", "report", "catalog")
 """Every stage a night can have, in order (``objects`` only with learned key objects)."""
 
 
@@ -147,28 +148,38 @@ def run_night(warehouse: Warehouse, config: Config, date: dt.date, inbox: Path |
     folder = inbox_of(warehouse, config, inbox)
     folder.mkdir(parents=True, exist_ok=True)
     spec = executor or ExecutorSpec(workers=config.ingest.workers)
-    with WarehouseLock(warehouse.lock_path, command=f"awh nightly --date {date}"):
-        for repaired in warehouse.staging.recover():
-            log.warning("finished an interrupted partition swap at %s", repaired)
-        for stage, work in _stages(config, folder, spec):
-            try:
-                with stage_run(warehouse, stage, date, refresh_catalog=False,
-                               lock_held=True) as run:
-                    summary.stages[stage] = work(run, date)
-            except AwhError as err:
-                raise NightFailedError(date, stage, err, summary) from err
-            for table, rows in run.output_rows.items():
-                summary.rows[table] = summary.rows.get(table, 0) + rows
-            if stage == "ingest":
-                # Marked at once, so that a night that fails later still leaves the marks.
-                touched = touched_by_ingest(warehouse, config, summary.stages[stage])
-                summary.late = mark_late_data(warehouse, touched, tonight=date)
-        if summary.late is not None:
-            # Tonight's snapshot grew from a stale one: it is stale as well.
-            summary.late = mark_late_data(warehouse, summary.late.dates, tonight=date)
-        with stage_run(warehouse, "catalog", date, refresh_catalog=False, lock_held=True):
-            build_catalog(warehouse)
+    try:
+        with WarehouseLock(warehouse.lock_path, command=f"awh nightly --date {date}"):
+            _run_stages(warehouse, config, date, summary, _stages(config, folder, spec))
+    except Stopped as stop:
+        stop.night, stop.resume = date, f"awh nightly --date {date}"
+        raise
     return summary
+
+
+def _run_stages(warehouse: Warehouse, config: Config, date: dt.date, summary: NightSummary,
+                stages: list[tuple[str, Callable[[StageRun, dt.date], Any]]]) -> None:
+    """The stages of night ``date`` and the closing catalog, under the caller's lock."""
+    for repaired in warehouse.staging.recover():
+        log.warning("finished an interrupted partition swap at %s", repaired)
+    for stage, work in stages:
+        try:
+            with stage_run(warehouse, stage, date, refresh_catalog=False,
+                           lock_held=True) as run:
+                summary.stages[stage] = work(run, date)
+        except AwhError as err:
+            raise NightFailedError(date, stage, err, summary) from err
+        for table, rows in run.output_rows.items():
+            summary.rows[table] = summary.rows.get(table, 0) + rows
+        if stage == "ingest":
+            # Marked at once, so that a night that fails later still leaves the marks.
+            touched = touched_by_ingest(warehouse, config, summary.stages[stage])
+            summary.late = mark_late_data(warehouse, touched, tonight=date)
+    if summary.late is not None:
+        # Tonight's snapshot grew from a stale one: it is stale as well.
+        summary.late = mark_late_data(warehouse, summary.late.dates, tonight=date)
+    with stage_run(warehouse, "catalog", date, refresh_catalog=False, lock_held=True):
+        build_catalog(warehouse)
 
 
 def run_backfill(warehouse: Warehouse, config: Config, start: dt.date, end: dt.date,
@@ -180,7 +191,12 @@ def run_backfill(warehouse: Warehouse, config: Config, start: dt.date, end: dt.d
     nights = []
     date = start
     while date <= end:
-        night = run_night(warehouse, config, date, inbox, executor)
+        try:
+            night = run_night(warehouse, config, date, inbox, executor)
+        except Stopped as stop:
+            # The nights after this one are still to do.
+            stop.resume = f"awh backfill --start {date} --end {end}"
+            raise
         nights.append(night)
         if on_night is not None:
             on_night(night)

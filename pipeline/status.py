@@ -1,4 +1,6 @@
-"""What ``awh status`` reports: partitions per table, the last runs, model snapshots, the lock."""
+"""What ``awh status`` reports: partitions per table, the last runs, model snapshots, the lock,
+and the damaged files met on the way (footers and snapshot directories only: ``awh check``
+reads more)."""
 
 from __future__ import annotations
 
@@ -7,11 +9,14 @@ import fcntl
 import os
 from dataclasses import dataclass
 
+from pipeline.check import snapshot_damage, snapshot_files
 from pipeline.late_data import stale_dates
+from warehouse.damage import Damage, DamagedFileError
 from warehouse.lake import PartitionInfo, Warehouse, parse_partition_name
 from warehouse.ledger import RunLedger
 from warehouse.lock import LockHolder, read_holder
 from warehouse.tables import TABLES
+from warehouse.verify import check_ledger
 
 
 @dataclass(frozen=True)
@@ -56,6 +61,10 @@ class WarehouseStatus:
     lock_holder: LockHolder | None
     late: tuple[dt.date, ...] = ()
     """Dates that received data after they were processed (:mod:`pipeline.late_data`)."""
+    damaged: tuple[Damage, ...] = ()
+    """Files whose footer (or, for a model snapshot, zip directory) cannot be read."""
+    ledger_damaged: bool = False
+    """The run ledger holds a damaged record, so ``runs`` is empty."""
 
     @property
     def empty(self) -> bool:
@@ -100,12 +109,24 @@ def warehouse_status(warehouse: Warehouse, last_runs: int = 10) -> WarehouseStat
         TableStatus(name, spec.layer.value, tuple(warehouse.describe(name)))
         for name, spec in TABLES.items()
     )
+    damaged = [d for table in tables for p in table.partitions for d in p.damaged]
     held = _lock_is_held(warehouse)
-    ledger = RunLedger(warehouse.runs_dir).read().to_pylist()
+    try:
+        ledger, ledger_damaged = RunLedger(warehouse.runs_dir).read().to_pylist(), False
+    except DamagedFileError:
+        ledger, ledger_damaged = [], True
+        damaged.extend(check_ledger(warehouse).damage)
+    for date, path in snapshot_files(warehouse):
+        snapshot = snapshot_damage(path, date, whole=False)
+        if snapshot is not None:
+            damaged.append(snapshot)
+    holder = read_holder(warehouse.lock_path) if held else None
     runs = []
     for row in ledger[-last_runs:][::-1]:
         status = row["status"]
-        if status == "running" and not held:
+        # Running only while its own process holds the lock: a run killed (SIGKILL) before
+        # the one holding it now (its rerun, say) was interrupted.
+        if status == "running" and not (held and (holder is None or holder.pid == row["pid"])):
             status = "interrupted"
         seconds = None
         if row["finished_ns"] is not None:
@@ -113,9 +134,8 @@ def warehouse_status(warehouse: Warehouse, last_runs: int = 10) -> WarehouseStat
         started = dt.datetime.fromtimestamp(row["started_ns"] / 1e9, dt.UTC)
         runs.append(RunStatus(row["run_id"], row["stage"], row["partition_date"], status,
                               started, seconds, row["error"]))
-    holder = read_holder(warehouse.lock_path) if held else None
     return WarehouseStatus(str(warehouse.root), tables, tuple(runs), _snapshots(warehouse), holder,
-                           tuple(stale_dates(warehouse)))
+                           tuple(stale_dates(warehouse)), tuple(damaged), ledger_damaged)
 
 
 def status_lines(status: WarehouseStatus, partitions: bool = False) -> list[str]:
@@ -152,6 +172,8 @@ def status_lines(status: WarehouseStatus, partitions: bool = False) -> list[str]
             took = f"{run.seconds:.1f} s" if run.seconds is not None else ""
             lines.append(f"  {run.started:%Y-%m-%d %H:%M:%S}  {run.stage:<12} {date:<10} "
                          f"{run.status:<11} {took:>9}  {run.error or ''}".rstrip())
+    elif status.ledger_damaged:
+        lines.append("last runs: not shown, the run ledger holds a damaged record (below)")
     else:
         lines.append("last runs: none yet")
     lines.append("")
@@ -172,4 +194,9 @@ def status_lines(status: WarehouseStatus, partitions: bool = False) -> list[str]
         lines.append(f"late data: {', '.join(map(str, status.late))} received data after "
                      f"they were processed; run `awh backfill --start {status.late[0]} --end "
                      f"{end}`")
+    if status.damaged:
+        lines.append("")
+        lines.append(f"damaged: {len(status.damaged)} file{'s' if len(status.damaged) > 1 else ''}"
+                     " (`awh check` reads every file)")
+        lines.extend(f"  {damage.line()}" for damage in status.damaged)
     return lines

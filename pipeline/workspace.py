@@ -6,17 +6,19 @@ import contextlib
 import datetime as dt
 import logging
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from pipeline.config import Config, changed_parameters, load_config, to_toml
 from pipeline.errors import ConfigError, PipelineError
+from pipeline.signals import Stopped
 from warehouse.atomic import atomic_write_bytes
 from warehouse.catalog import CatalogSummary, build_catalog
-from warehouse.lake import Warehouse
+from warehouse.errors import AwhError
+from warehouse.lake import Warehouse, WarehouseGoneError
 from warehouse.ledger import RunLedger, RunRecord
-from warehouse.lock import WarehouseLock
+from warehouse.lock import WarehouseLock, require_held_here
 
 log = logging.getLogger(__name__)
 
@@ -114,8 +116,9 @@ def stage_run(
     """Hold the lock, repair any interrupted swap, and keep a ledger record of one stage.
 
     On success the catalog is rebuilt (DESIGN §3: at the end of each run). On failure the
-    record says why, and the error goes on to the caller. ``lock_held`` says the caller (a
-    nightly run of several stages) already holds the lock.
+    record says why, and the error goes on to the caller; a run stopped by Ctrl-C or a stop
+    signal (:mod:`pipeline.signals`) is recorded as ``interrupted``. ``lock_held`` says the
+    caller (a nightly run of several stages) already holds the lock.
     """
     ledger = RunLedger(warehouse.runs_dir)
     lock = contextlib.nullcontext() if lock_held else WarehouseLock(warehouse.lock_path)
@@ -123,14 +126,41 @@ def stage_run(
         if not lock_held:
             for repaired in warehouse.staging.recover():
                 log.warning("finished an interrupted partition swap at %s", repaired)
+        _require_still_ours(warehouse)
         run = StageRun(warehouse, ledger.start(stage, partition_date, input_fingerprint))
         try:
             yield run
+            _require_still_ours(warehouse)
             if refresh_catalog:
                 build_catalog(warehouse)
         except BaseException as err:
             reason = str(err) or type(err).__name__
-            ledger.finish(run.record, run.output_rows, error=reason.splitlines()[0],
-                          input_fingerprint=run.input_fingerprint)
+            stopped = isinstance(err, (KeyboardInterrupt, Stopped))
+            if isinstance(err, Stopped):
+                err.in_stage(stage, partition_date)
+            _record_failure(warehouse, lambda: ledger.finish(
+                run.record, run.output_rows, error=reason.splitlines()[0],
+                input_fingerprint=run.input_fingerprint, interrupted=stopped))
             raise
         ledger.finish(run.record, run.output_rows, input_fingerprint=run.input_fingerprint)
+
+
+def _require_still_ours(warehouse: Warehouse) -> None:
+    """Stop a stage whose warehouse was deleted, or whose lock file was, under it: its writes
+    would build a lake without its configuration, or go on beside another writer's."""
+    if not warehouse.exists():
+        raise WarehouseGoneError(warehouse.root)
+    require_held_here(warehouse.lock_path)
+
+
+def _record_failure(warehouse: Warehouse, finish: Callable[[], object]) -> None:
+    """Record a failed stage in the ledger where that can be done: failing to (the full disk
+    that failed the stage, a warehouse deleted meanwhile) must not hide why the stage failed."""
+    if not warehouse.exists():
+        log.warning("the failure is not in the run ledger: the warehouse %s is gone",
+                    warehouse.root)
+        return
+    try:
+        finish()
+    except AwhError as err:
+        log.warning("the failure is not in the run ledger: %s", err)

@@ -4,8 +4,11 @@ A file is written under a temporary name in its own directory, flushed to disk a
 the target. A directory (a partition) is built under the warehouse's staging area and swapped
 into place. On Linux the swap is one ``renameat2(RENAME_EXCHANGE)`` call, so at every instant the
 target path holds either the old or the new directory. Where that call is missing, the swap is
-two renames with a journal written first, and :func:`recover_staging` finishes an interrupted swap
-the next time someone takes the warehouse lock.
+two renames with a journal written first, and :meth:`StagingArea.recover` finishes an
+interrupted swap the next time someone takes the warehouse lock.
+
+What a swap replaces is not deleted at once but retired (:class:`RetiredFiles`): a reader may
+still be on it, and it is deleted by a later writer once no query can still be running.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import errno
 import json
 import os
 import shutil
+import time
 import uuid
 from collections.abc import Callable
 from pathlib import Path
@@ -24,6 +28,8 @@ from warehouse.errors import WarehouseError
 
 _AT_FDCWD = -100
 _RENAME_EXCHANGE = 2
+RETIREMENT_GRACE_S = 3600.0
+"""How long a replaced partition or removed source file is kept for the readers still on it."""
 
 
 class AtomicWriteError(WarehouseError):
@@ -46,14 +52,19 @@ def _temporary_sibling(path: Path) -> Path:
     return path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:12]}")
 
 
-def atomic_write_with(path: Path, write: Callable[[Path], None]) -> None:
+def atomic_write_with(path: Path, write: Callable[[Path], None],
+                      tmp_dir: Path | None = None) -> None:
     """Let ``write(tmp_path)`` produce a file (a Parquet writer, say), then move it to ``path``.
 
-    The file is written under a hidden temporary name beside ``path``, fsynced and renamed over
-    ``path``; if ``write`` fails the temporary file is removed and ``path`` is left as it was.
+    The file is written under a hidden temporary name beside ``path`` (or in ``tmp_dir``, on
+    the same file system), fsynced and renamed over ``path``; if ``write`` fails the temporary
+    file is removed and ``path`` is left as it was.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = _temporary_sibling(path)
+    if tmp_dir is not None:
+        tmp_dir.mkdir(parents=True, exist_ok=True)
+        tmp = tmp_dir / tmp.name
     try:
         write(tmp)
         with open(tmp, "rb+") as handle:
@@ -101,6 +112,56 @@ def exchange_paths(a: Path, b: Path) -> bool:
     raise OSError(err, os.strerror(err), str(a))
 
 
+class RetiredFiles:
+    """Replaced lake files and partitions, kept a while for the readers that may still use them.
+
+    On a local file system a reader that has a file open reads on after the file is unlinked,
+    but one that has listed it and not opened it yet (DuckDB opens a view's files as its scan
+    reaches them) does not, nor does one on another machine of a network file system (NFS drops
+    an unlinked file's handle). So a writer moves what it replaces here with one rename, which
+    leaves an open handle valid everywhere, and a later writer deletes what is older than the
+    grace period. Entries are named ``<retired at, ns>.<random>.<old name>``.
+    """
+
+    def __init__(self, root: Path, grace_s: float = RETIREMENT_GRACE_S) -> None:
+        self.root = root
+        self.grace_s = grace_s
+
+    def new_path(self, name: str) -> Path:
+        """A fresh path to move something called ``name`` to."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        return self.root / f"{time.time_ns()}.{uuid.uuid4().hex[:8]}.{name}"
+
+    def retire(self, path: Path, name: str) -> Path | None:
+        """Move ``path`` (a file or a directory) here as ``name`` (what it was in the lake, say
+        ``poses.date=2026-12-07``); None if it was already gone."""
+        target = self.new_path(name)
+        try:
+            os.rename(path, target)
+        except FileNotFoundError:
+            return None
+        return target
+
+    def purge(self, now_ns: int | None = None) -> int:
+        """Delete what was retired more than the grace period ago; return how many entries.
+
+        Call only while holding the warehouse lock."""
+        if not self.root.is_dir():
+            return 0
+        cutoff = (time.time_ns() if now_ns is None else now_ns) - int(self.grace_s * 1e9)
+        purged = 0
+        for entry in self.root.iterdir():
+            stamp = entry.name.split(".", 1)[0]
+            if stamp.isdigit() and int(stamp) >= cutoff:
+                continue
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry)
+            else:
+                entry.unlink()
+            purged += 1
+        return purged
+
+
 class StagingArea:
     """A directory inside the warehouse where partitions are built before they are swapped in.
 
@@ -108,8 +169,9 @@ class StagingArea:
     the same file system so that the swap is a rename.
     """
 
-    def __init__(self, root: Path) -> None:
+    def __init__(self, root: Path, retired: RetiredFiles) -> None:
         self.root = root
+        self.retired = retired
 
     def new_directory(self, label: str) -> Path:
         """Return a fresh, empty directory to build one partition in."""
@@ -134,12 +196,12 @@ class StagingArea:
         if exchange_paths(staged, target):
             # `staged` now holds the old partition.
             fsync_directory(target.parent)
-            shutil.rmtree(staged)
+            self.retired.retire(staged, lake_name(target))
             return
         self._install_by_two_renames(staged, target)
 
     def _install_by_two_renames(self, staged: Path, target: Path) -> None:
-        old = self.root / f"old.{uuid.uuid4().hex[:12]}"
+        old = self.retired.new_path(lake_name(target))
         journal = self._journal_path(target)
         atomic_write_bytes(
             journal,
@@ -149,13 +211,14 @@ class StagingArea:
         os.rename(staged, target)
         fsync_directory(target.parent)
         journal.unlink()
-        shutil.rmtree(old)
 
     def recover(self) -> list[Path]:
-        """Finish swaps a crash interrupted and delete half-built partitions.
+        """Finish swaps a crash interrupted, delete half-built partitions, and purge what was
+        retired long enough ago.
 
         Call only while holding the warehouse lock. Returns the targets that were repaired.
         """
+        self.retired.purge()
         if not self.root.exists():
             return []
         repaired = []
@@ -173,3 +236,10 @@ class StagingArea:
             else:
                 leftover.unlink()
         return repaired
+
+
+def lake_name(path: Path) -> str:
+    """``<table>.<partition>`` of a partition directory, ``<table>.<partition>.<file>`` of a
+    file: what a retired entry is called after."""
+    parts = path.parts[-3:] if path.suffix == ".parquet" else path.parts[-2:]
+    return ".".join(parts)

@@ -10,6 +10,7 @@ deleted and rebuilt from the lake at any time.
 
 from __future__ import annotations
 
+import logging
 import os
 import uuid
 from collections.abc import Sequence
@@ -26,6 +27,9 @@ from warehouse.lake import Warehouse
 from warehouse.ledger import RUN_SCHEMA
 from warehouse.sandbox import OutsideTheWarehouseError, check_statements, confine
 from warehouse.tables import PARTITION_COLUMN, TABLES
+
+log = logging.getLogger(__name__)
+_ATTEMPTS = 3  # runs of a query whose files a writer replaced while it read them
 
 # Nothing may be downloaded at run time: parquet and json are built into the DuckDB wheel.
 _OFFLINE = {"autoinstall_known_extensions": False, "autoload_known_extensions": False}
@@ -59,6 +63,22 @@ def _create_empty(con: duckdb.DuckDBPyConnection, name: str, schema: pa.Schema,
     con.unregister("_empty")
 
 
+class ViewError(WarehouseError):
+    def __init__(self, name: str, message: str) -> None:
+        self.name = name
+        super().__init__(f"cannot make the view {name!r} over its files: {_first_line(message)}; "
+                         "`awh check` lists the damaged files and what writes each again")
+
+
+def _create_view(con: duckdb.DuckDBPyConnection, name: str, sql: str) -> None:
+    """Run a ``CREATE VIEW``; DuckDB reads the footers it binds to (the first file, or all of
+    them by name), so a damaged one fails it."""
+    try:
+        con.execute(sql)
+    except duckdb.Error as err:
+        raise ViewError(name, str(err)) from err
+
+
 def build_catalog(warehouse: Warehouse) -> CatalogSummary:
     """Rebuild ``catalog.duckdb`` from the lake alone; return what it holds.
 
@@ -79,7 +99,8 @@ def build_catalog(warehouse: Warehouse) -> CatalogSummary:
                 if found:
                     by_name = ", union_by_name = true" if len(found) > 1 else ""
                     glob = warehouse.table_glob(name)
-                    con.execute(
+                    _create_view(
+                        con, name,
                         f'CREATE VIEW "{name}" AS SELECT * FROM read_parquet({_quote(glob)}, '
                         f"hive_partitioning = true, hive_types = {{'{PARTITION_COLUMN}': DATE}}"
                         f"{by_name})"
@@ -91,7 +112,8 @@ def build_catalog(warehouse: Warehouse) -> CatalogSummary:
             schemas.save(con)
             runs_glob = warehouse.runs_dir / "*.parquet"
             if any(warehouse.runs_dir.glob("*.parquet")):
-                con.execute(
+                _create_view(
+                    con, "runs",
                     f"CREATE VIEW runs AS SELECT * FROM read_parquet({_quote(str(runs_glob))}, "
                     "union_by_name = true)"
                 )
@@ -182,6 +204,21 @@ def query(warehouse: Warehouse, sql: str, time_zone: str = "UTC",
         raise QueryError(str(err)) from err
     if not statements:
         raise QueryError("the query is empty")
+    attempt = 1
+    while True:
+        try:
+            return _run(warehouse, statements, time_zone, allow_files)
+        except duckdb.IOException as err:
+            # A writer retired a file the query had listed but not opened yet: the query only
+            # reads, so running it again sees the lake as it is now, whole.
+            if attempt == _ATTEMPTS or not _vanished_from_lake(warehouse, str(err)):
+                raise QueryError(str(err)) from err
+            log.info("a file of the lake was replaced while the query read it; running it again")
+            attempt += 1
+
+
+def _run(warehouse: Warehouse, statements: list[str], time_zone: str,
+         allow_files: Sequence[Path]) -> pa.Table:
     path = ensure_catalog(warehouse)
     # A database of its own for every query, with the catalog attached: connections to one
     # database file in a process share its settings, and the sandbox locks them, so a second
@@ -198,10 +235,18 @@ def query(warehouse: Warehouse, sql: str, time_zone: str = "UTC",
         return pa.table({}) if relation is None else relation.to_arrow_table()
     except duckdb.PermissionException as err:
         raise OutsideTheWarehouseError(_first_line(str(err))) from err
+    except duckdb.IOException:
+        raise
     except duckdb.Error as err:
         raise QueryError(str(err)) from err
     finally:
         con.close()
+
+
+def _vanished_from_lake(warehouse: Warehouse, message: str) -> bool:
+    """Whether a DuckDB I/O error is about a file of the lake that is no longer there."""
+    missing = "No such file or directory" in message or "No files found" in message
+    return missing and str(warehouse.lake_dir) in message
 
 
 def _first_line(message: str) -> str:

@@ -18,11 +18,12 @@ from pathlib import Path
 
 import duckdb
 import pyarrow as pa
-import pyarrow.parquet as pq
 
+from warehouse.damage import DamagedFileError, read_footer
 from warehouse.lake import Warehouse, parse_partition_name
 
 CACHE_TABLE = "catalog_partitions"
+DAMAGED = "damaged"
 _HASH_VERSION = "1"  # bump when _schema_hash changes, so that older fingerprints are not used
 
 PartitionKey = tuple[str, int, int]
@@ -30,8 +31,16 @@ PartitionKey = tuple[str, int, int]
 
 
 def _schema_hash(path: str) -> str:
-    """A fingerprint of a file's Parquet schema (column names and physical/logical types)."""
-    schema = pq.read_metadata(path).schema
+    """A fingerprint of a file's Parquet schema (column names and physical/logical types).
+
+    A file whose footer cannot be read gets :data:`DAMAGED`: the table's view is still made
+    (a query of it then fails naming the file, and ``awh status`` and ``awh check`` say what
+    rewrites it), and, lacking the version prefix, the mark is never reused by a later build.
+    """
+    try:
+        schema = read_footer(Path(path)).schema
+    except DamagedFileError:
+        return DAMAGED
     columns = [(c.path, c.physical_type, str(c.logical_type)) for c in schema]
     return f"{_HASH_VERSION}-{hashlib.sha256(repr(columns).encode()).hexdigest()[:16]}"
 
@@ -51,7 +60,12 @@ class FileSchemas:
                           if all(x.startswith(f"{_HASH_VERSION}-") for x in h)})
 
     def table_schemas(self, warehouse: Warehouse, table: str) -> set[str]:
-        """The schema fingerprints of the table's data files (empty: it has none)."""
+        """The schema fingerprints of the table's data files (empty: it has none).
+
+        A damaged file's schema is unknown, so it makes no difference of schemas (which would
+        make the view read every footer when bound, the damaged one too); a table of damaged
+        files only has :data:`DAMAGED`, so that its view is still made.
+        """
         directory = warehouse.table_dir(table)
         if not directory.is_dir():
             return set()
@@ -66,7 +80,7 @@ class FileSchemas:
                 if key not in self.seen:
                     self.seen[key] = self.known.get(key) or _partition_hashes(partition.path)
                 found.update(self.seen[key])
-        return found
+        return found - {DAMAGED} or found
 
     def save(self, con: duckdb.DuckDBPyConnection) -> None:
         """Write the fingerprints of the partitions seen in this build into the new catalog."""

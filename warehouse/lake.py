@@ -10,6 +10,7 @@
   runs/<run_id>.parquet                      the run ledger
   inbox/                                     where the nightly run looks for new logs
   .staging/                                  partitions being built (never read)
+  .retired/                                  what writers replaced, kept an hour for readers
   .lock                                      the single-writer lock
 ```
 """
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import datetime as dt
 import os
+import shutil
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,9 +28,11 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from warehouse.atomic import StagingArea, atomic_write_with
+from warehouse.atomic import RetiredFiles, StagingArea, atomic_write_with, lake_name
+from warehouse.damage import Damage, DamagedFileError, read_footer, read_lake_file
 from warehouse.errors import WarehouseError
 from warehouse.tables import PARTITION_COLUMN, TableSpec, table_spec
+from warehouse.write_errors import reported_writes
 
 CONFIG_FILE = "awh.toml"
 PARTITION_FILE = "part-0.parquet"
@@ -43,6 +47,18 @@ class NotAWarehouseError(WarehouseError):
             f"{str(root)!r} is not a warehouse (no {CONFIG_FILE}); "
             f"create one with `awh --warehouse {root} init` or pass --warehouse DIR"
         )
+
+
+class WarehouseGoneError(WarehouseError):
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        super().__init__(
+            f"the warehouse {str(root)!r} was removed or moved while this run was writing to "
+            "it; nothing more was written; put it back, or create it again with `awh init`, "
+            "then run the command again")
+
+    def __reduce__(self) -> tuple[type, tuple[Path]]:
+        return type(self), (self.root,)  # whole across a process pool (an ingest worker's)
 
 
 class SchemaMismatchError(WarehouseError):
@@ -94,6 +110,8 @@ class PartitionInfo:
     files: int
     rows: int
     bytes: int
+    damaged: tuple[Damage, ...] = ()
+    """Files whose footer cannot be read (counted in ``files``, not in ``rows``)."""
 
 
 @dataclass(frozen=True)
@@ -148,7 +166,7 @@ class Warehouse:
 
     @property
     def staging(self) -> StagingArea:
-        return StagingArea(self.root / ".staging")
+        return StagingArea(self.root / ".staging", RetiredFiles(self.root / ".retired"))
 
     def exists(self) -> bool:
         return self.config_path.is_file()
@@ -230,18 +248,24 @@ class Warehouse:
         files = self.partition_files(table, date)
         if not files:
             return schema.empty_table()
-        parts = [pq.read_table(path, schema=schema, columns=list(schema.names))
-                 for path in files]
-        return pa.concat_tables(parts)
+        return pa.concat_tables([read_lake_file(path, schema) for path in files])
 
     def describe(self, table: str) -> list[PartitionInfo]:
-        """Files, rows and bytes of each partition, from the Parquet footers (no data read)."""
+        """Files, rows and bytes of each partition, from the Parquet footers (no data read);
+        a file whose footer cannot be read is listed in its partition's ``damaged``."""
         infos = []
         for date in self.partitions(table):
             files = self.partition_files(table, date)
-            rows = sum(pq.ParquetFile(path).metadata.num_rows for path in files)
-            size = sum(path.stat().st_size for path in files)
-            infos.append(PartitionInfo(table, date, len(files), rows, size))
+            rows, size, damaged = 0, 0, []
+            for path in files:
+                try:
+                    size += path.stat().st_size
+                    rows += read_footer(path).num_rows
+                except DamagedFileError as err:
+                    damaged.append(err.damage)
+                except FileNotFoundError:
+                    continue  # a source removed since the listing
+            infos.append(PartitionInfo(table, date, len(files), rows, size, tuple(damaged)))
         return infos
 
     # Writing (callers hold the warehouse lock) -------------------------------------------
@@ -256,9 +280,15 @@ class Warehouse:
             raise SchemaMismatchError(table, "it keeps one file per source; use write_source")
         conformed = conform(spec, data)
         target = self.partition_dir(table, date)
-        staged = self.staging.new_directory(f"{table}.{partition_name(as_date(date))}")
-        pq.write_table(conformed, staged / PARTITION_FILE, **_PARQUET_OPTIONS)
-        self.staging.install(staged, target)
+        self.require_root()
+        with reported_writes(target / PARTITION_FILE):
+            staged = self.staging.new_directory(f"{table}.{partition_name(as_date(date))}")
+            try:
+                pq.write_table(conformed, staged / PARTITION_FILE, **_PARQUET_OPTIONS)
+            except BaseException:
+                shutil.rmtree(staged, ignore_errors=True)  # a full disk wants its space back
+                raise
+            self.staging.install(staged, target)
         return target / PARTITION_FILE
 
     def replace_rows(self, table: str, date: dt.date | str, column: str, values: list[str],
@@ -281,8 +311,20 @@ class Warehouse:
             raise SchemaMismatchError(table, "it keeps one file per partition; use write_partition")
         conformed = conform(spec, data)
         path = self.partition_dir(table, date) / f"{file_id}.parquet"
-        atomic_write_with(path, lambda tmp: pq.write_table(conformed, tmp, **_PARQUET_OPTIONS))
+        self.require_root()
+        with reported_writes(path):
+            # Written in the staging area: what a worker killed part-way leaves there, the
+            # next writer's recovery deletes (a temporary file in the lake nobody would).
+            atomic_write_with(path, lambda tmp: pq.write_table(conformed, tmp,
+                                                               **_PARQUET_OPTIONS),
+                              tmp_dir=self.staging.root)
         return path
+
+    def require_root(self) -> None:
+        """Raise :class:`WarehouseGoneError` if the root directory is gone: a writer must not
+        create it again (a lake without its configuration) when it was deleted under it."""
+        if not self.root.is_dir():
+            raise WarehouseGoneError(self.root)
 
     def source_files(self, file_id: str) -> list[tuple[str, dt.date, Path]]:
         """(table, partition date, path) of every file of source ``file_id`` in every
@@ -299,16 +341,24 @@ class Warehouse:
         """Delete every file of source ``file_id`` from every per-source table, in every
         partition; return the count.
 
-        Each file goes with one ``unlink`` (a reader sees it whole or not at all, and one
-        that has it open reads on). The source's ``raw_files`` row goes last: that row is what
-        marks a source as ingested, so a crash part-way leaves a source without its row, which
-        the next ingest of its path reads again or supersedes, removing what is left.
+        The source's ``raw_files`` row goes last: that row is what marks a source as
+        ingested, so a crash part-way leaves a source without its row, which the next ingest
+        of its path reads again or supersedes, removing what is left.
         """
-        removed = 0
-        for _table, _date, path in self.source_files(file_id):
-            path.unlink(missing_ok=True)
-            removed += 1
-        return removed
+        files = self.source_files(file_id)
+        self.remove_files([path for _, _, path in files])
+        return len(files)
+
+    def remove_files(self, paths: Sequence[Path]) -> None:
+        """Remove data files of per-source tables, in order.
+
+        Each leaves with one rename into the retired files (a reader sees it whole or not at
+        all, and one that has it open reads on; it is deleted later, see
+        :class:`~warehouse.atomic.RetiredFiles`).
+        """
+        retired = self.staging.retired
+        for path in paths:
+            retired.retire(path, lake_name(path))
 
 
 def conform(spec: TableSpec, data: pa.Table) -> pa.Table:

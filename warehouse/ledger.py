@@ -1,8 +1,9 @@
 """The run ledger: one record per stage run, kept as ``runs/<run_id>.parquet`` (DESIGN §3).
 
-A run is written when it starts (status ``running``) and rewritten when it ends (``ok`` or
-``failed``), each time atomically. A record still ``running`` while nobody holds the lock is a
-run that was killed: ``awh status`` shows it as interrupted.
+A run is written when it starts (status ``running``) and rewritten when it ends (``ok``,
+``failed``, or ``interrupted`` by Ctrl-C or a stop signal), each time atomically. A record still
+``running`` while nobody holds the lock is a run that was killed: ``awh status`` shows it as
+interrupted too.
 """
 
 from __future__ import annotations
@@ -24,14 +25,16 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from warehouse.atomic import atomic_write_with
+from warehouse.damage import LEDGER_REMEDY, read_lake_file
 from warehouse.tables import TIMESTAMP
+from warehouse.write_errors import reported_writes
 
 RUN_SCHEMA = pa.schema(
     [
         ("run_id", pa.string()),
         ("stage", pa.string()),
         ("partition_date", pa.date32()),
-        ("status", pa.string()),  # running | ok | failed
+        ("status", pa.string()),  # running | ok | failed | interrupted
         ("started_ns", pa.int64()),
         ("finished_ns", pa.int64()),
         ("started", TIMESTAMP),
@@ -147,12 +150,14 @@ class RunLedger:
         output_rows: dict[str, int] | None = None,
         error: str | None = None,
         input_fingerprint: str | None = None,
+        interrupted: bool = False,
     ) -> RunRecord:
-        """Close a run: ``ok`` without an error, ``failed`` with one."""
+        """Close a run: ``ok`` without an error, ``failed`` with one, ``interrupted`` when it
+        was stopped (``error`` then says by what)."""
         done = replace(
             record,
             input_fingerprint=input_fingerprint or record.input_fingerprint,
-            status="failed" if error else "ok",
+            status="interrupted" if interrupted else "failed" if error else "ok",
             finished_ns=time.time_ns(),
             output_rows=dict(output_rows or {}),
             error=error,
@@ -163,12 +168,14 @@ class RunLedger:
     def _write(self, record: RunRecord) -> None:
         table = pa.Table.from_pylist([record.as_row()], schema=RUN_SCHEMA)
         path = self.runs_dir / f"{record.run_id}.parquet"
-        atomic_write_with(path, lambda tmp: pq.write_table(table, tmp))
+        with reported_writes(path):
+            atomic_write_with(path, lambda tmp: pq.write_table(table, tmp))
 
     def read(self) -> pa.Table:
         """Every record, oldest first."""
         files = sorted(self.runs_dir.glob("*.parquet")) if self.runs_dir.is_dir() else []
         if not files:
             return RUN_SCHEMA.empty_table()
-        table = pa.concat_tables([pq.read_table(path, schema=RUN_SCHEMA) for path in files])
+        table = pa.concat_tables([read_lake_file(path, RUN_SCHEMA, LEDGER_REMEDY)
+                                  for path in files])
         return table.sort_by([("started_ns", "ascending"), ("run_id", "ascending")])

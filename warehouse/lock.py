@@ -50,6 +50,18 @@ class WarehouseLockedError(WarehouseError):
         )
 
 
+class LockLostError(WarehouseError):
+    def __init__(self, path: Path, holder: LockHolder | None) -> None:
+        self.path = path
+        self.holder = holder
+        now = ("nobody holds it now" if holder is None else
+               f"pid {holder.pid} on {holder.host} (`{holder.command}`) holds it now")
+        super().__init__(
+            f"the lock file {str(path)!r} was removed while this run held it, so another run "
+            f"could start writing beside it ({now}); this run stopped; once no other run is "
+            "writing, check the warehouse with `awh check` and run the command again")
+
+
 class WarehouseLock:
     """Exclusive, non-blocking lock of one warehouse; a context manager.
 
@@ -109,6 +121,18 @@ class WarehouseLock:
         tb: TracebackType | None,
     ) -> None:
         self.release()
+
+
+def require_held_here(path: Path) -> None:
+    """Raise :class:`LockLostError` unless this process holds the lock at ``path``.
+
+    The lock is on the file, not on its name: once the file is deleted (or the warehouse
+    with it), another writer creates a new one and takes that. Who holds the file now at the
+    name says whether it is still this process's.
+    """
+    holder = read_holder(path)
+    if holder is None or (holder.pid, holder.host) != (os.getpid(), socket.gethostname()):
+        raise LockLostError(path, holder)
 
 
 def read_holder(path: Path) -> LockHolder | None:

@@ -20,6 +20,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from warehouse.atomic import atomic_write_with
+from warehouse.damage import read_lake_file
 from warehouse.lake import DataFile, Warehouse
 from warehouse.tables import table_spec
 
@@ -36,7 +37,7 @@ def _cache_schema(table: str) -> pa.Schema:
 
 def _read_file(warehouse: Warehouse, table: str, file: DataFile) -> pa.Table:
     schema = table_spec(table).schema
-    data = pq.read_table(warehouse.root / file.path, schema=schema, columns=list(schema.names))
+    data = read_lake_file(warehouse.root / file.path, schema)
     n = data.num_rows
     return data.append_column("_path", pa.array([file.path] * n, pa.string())) \
         .append_column("_size", pa.array([file.size] * n, pa.int64())) \

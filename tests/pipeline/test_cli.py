@@ -108,3 +108,26 @@ def test_usage_error_exit_code() -> None:
     result = run_awh("sql")
     assert result.returncode == 2
     assert "Missing argument" in result.stderr
+
+
+def test_json_output_holds_every_type_a_query_returns() -> None:
+    """Sums of integers come back as DECIMAL(38, 0) from DuckDB, intervals as durations..."""
+    import json
+
+    import duckdb
+
+    from pipeline.output import render
+
+    table = duckdb.sql(
+        "SELECT sum(x) AS total, 2.5::DECIMAL(10, 2) AS price, INTERVAL 90 MINUTE AS span, "
+        "TIME '12:30:00' AS at, '6ba7b810-9dad-11d1-80b4-00c04fd430c8'::UUID AS id, "
+        "'nan'::DOUBLE AS bad, DATE '2026-12-07' AS day, ['kettle', 'sink'] AS objects, "
+        "{'a': 1} AS pair FROM range(5) t(x)").to_arrow_table()
+    [row] = json.loads(render(table, "json"))
+    assert row == {"total": 10, "price": 2.5, "span": "PT1H30M", "at": "12:30:00",
+                   "id": "6ba7b810-9dad-11d1-80b4-00c04fd430c8", "bad": None,
+                   "day": "2026-12-07", "objects": ["kettle", "sink"], "pair": {"a": 1}}
+    [csv_row] = csv.DictReader(io.StringIO(render(table, "csv")))
+    assert (csv_row["total"], csv_row["span"], csv_row["objects"], csv_row["pair"]) == (
+        "10", "PT1H30M", '["kettle", "sink"]', '{"a": 1}')
+    assert "PT1H30M" in render(table, "table")

@@ -3,7 +3,7 @@ and a night killed half-way then rerun equals a clean one."""
 
 from __future__ import annotations
 
-import datetime as dt
+import shutil
 import signal
 import subprocess
 import sys
@@ -12,59 +12,20 @@ from pathlib import Path
 
 import pytest
 
-from simulate.api import SimulationParams, simulate
 from warehouse.lake import Warehouse
 
 from ..conftest import PROJECT_ROOT, run_awh
-
-START = dt.date(2026, 12, 7)
-NIGHT_TABLES = ("observations", "poses", "documents", "qsr_intervals", "interval_edges",
-                "codeword_counts", "codebook", "model_runs", "topic_words", "document_topics",
-                "activities")
-# The simulated logs are complete when written: no quiet period to wait for.
-CONFIG = "[models]\ngibbs_iterations = 100\n[ingest]\nquiet_period_s = 0\n"
+from .conftest import day as _day
+from .conftest import new_warehouse as _new_warehouse
+from .conftest import night_bytes as _night_bytes
 
 
-def _day(k: int) -> str:
-    return (START + dt.timedelta(days=k)).isoformat()
-
-
-def _new_warehouse(root: Path, logs: Path, config: Path) -> Warehouse:
-    run_awh("init", "--config", str(config), warehouse=root, check=True)
-    run_awh("objects", "import", str(logs / "ground_truth" / "key_objects.yaml"), "--date",
-            _day(0), warehouse=root, check=True)
+@pytest.fixture(scope="module")
+def three_nights(history, tmp_path_factory) -> Warehouse:
+    """A copy of the clean three nights, for this module to rerun nights in."""
+    root = tmp_path_factory.mktemp("wh") / "wh"
+    shutil.copytree(history["clean"].root, root, symlinks=True)
     return Warehouse(root)
-
-
-def _night_bytes(wh: Warehouse, date: str) -> dict[str, bytes]:
-    out = {t: wh.partition_files(t, date)[0].read_bytes() for t in NIGHT_TABLES}
-    out["snapshot"] = (wh.models_dir / "vb" / f"date={date}" / "state.npz").read_bytes()
-    return out
-
-
-@pytest.fixture(scope="module")
-def logs(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("nightly") / "logs"
-    simulate(SimulationParams(out=out, days=3, start_date=START, seed=11, people_per_day=25,
-                              sweeps=False))
-    return out
-
-
-@pytest.fixture(scope="module")
-def config(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("config") / "awh.toml"
-    path.write_text(CONFIG)
-    return path
-
-
-@pytest.fixture(scope="module")
-def three_nights(logs, config, tmp_path_factory) -> Warehouse:
-    wh = _new_warehouse(tmp_path_factory.mktemp("wh") / "wh", logs, config)
-    for k in range(3):
-        result = run_awh("nightly", "--date", _day(k), "--inbox", str(logs), warehouse=wh.root,
-                         check=True)
-        assert f"night {_day(k)}" in result.stdout
-    return wh
 
 
 def test_nights_write_snapshots_and_activities(three_nights: Warehouse) -> None:

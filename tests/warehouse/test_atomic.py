@@ -15,7 +15,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from warehouse.atomic import StagingArea, atomic_write_bytes, exchange_paths
+from warehouse.atomic import RetiredFiles, StagingArea, atomic_write_bytes, exchange_paths
 from warehouse.lake import Warehouse
 
 from ..conftest import PROJECT_ROOT
@@ -119,7 +119,7 @@ def test_exchange_swaps_directories(tmp_path: Path) -> None:
 def test_recover_finishes_a_two_rename_swap_cut_between_renames(tmp_path: Path) -> None:
     # The state a crash leaves between the fallback's two renames: the journal is written, the
     # old partition has been moved aside, the staged one not yet moved in.
-    staging = StagingArea(tmp_path / ".staging")
+    staging = StagingArea(tmp_path / ".staging", RetiredFiles(tmp_path / ".retired"))
     target = tmp_path / "lake" / "t" / "date=2026-12-07"
     staged = staging.new_directory("t")
     pq.write_table(pa.table({"a": [2]}), staged / "part-0.parquet")
@@ -146,3 +146,69 @@ def test_two_rename_fallback_installs_new_partition(tmp_path: Path, monkeypatch)
     table = warehouse.read_partition("codeword_counts", "2026-12-07")
     assert table.column("codeword_id").to_pylist() == [2]
     assert os.listdir(warehouse.staging.root) == []
+
+
+def test_what_a_writer_replaces_is_retired_for_readers_then_purged(tmp_path: Path) -> None:
+    """A partition swapped out and a removed source's file stay readable, by a handle opened
+    before and at their retired path, until a writer purges them after the grace period."""
+    warehouse = Warehouse(tmp_path)
+    warehouse.write_partition("codeword_counts", "2026-12-07", pa.table({
+        "doc_id": ["d"], "codeword_id": [1], "count": [1]}))
+    old_handle = pq.ParquetFile(warehouse.partition_files("codeword_counts", "2026-12-07")[0])
+    warehouse.write_partition("codeword_counts", "2026-12-07", pa.table({
+        "doc_id": ["d"], "codeword_id": [2], "count": [2]}))
+    warehouse.write_source("raw_files", "2026-12-07", "f1", _raw_file_row("f1"))
+    assert warehouse.remove_source("f1") == 1
+    assert warehouse.source_files("f1") == []
+
+    retired = warehouse.staging.retired
+    kept = sorted(p.name.split(".", 2)[2] for p in retired.root.iterdir())
+    assert kept == ["codeword_counts.date=2026-12-07", "raw_files.date=2026-12-07.f1.parquet"]
+    assert old_handle.read().column("codeword_id").to_pylist() == [1]
+    [old_partition] = [p for p in retired.root.iterdir() if p.is_dir()]
+    assert pq.read_table(old_partition / "part-0.parquet").column("count").to_pylist() == [1]
+
+    warehouse.staging.recover()  # the next writer: within the grace period, nothing goes
+    assert len(list(retired.root.iterdir())) == 2
+    later = time.time_ns() + int((retired.grace_s + 1) * 1e9)
+    assert retired.purge(now_ns=later) == 2
+    assert list(retired.root.iterdir()) == []
+    table = warehouse.read_partition("codeword_counts", "2026-12-07")
+    assert table.column("codeword_id").to_pylist() == [2]
+
+
+def _raw_file_row(file_id: str) -> pa.Table:
+    from warehouse.tables import table_spec
+
+    schema = table_spec("raw_files").schema
+    row = {f.name: [None] for f in schema if f.name != "date"}
+    row["file_id"] = [file_id]
+    return pa.table(row, schema=pa.schema([f for f in schema if f.name != "date"]))
+
+
+def test_a_source_file_writer_killed_part_way_leaves_nothing_in_the_lake(
+        warehouse: Warehouse) -> None:
+    """The temporary file of a per-source write lies in the staging area, which the next
+    writer's recovery empties; nothing half-written stays in the lake, hidden or not."""
+    dies_writing = textwrap.dedent("""
+        import os, signal, sys
+        import pyarrow.parquet as pq
+        from tests.warehouse.test_atomic import _raw_file_row
+        from warehouse.lake import Warehouse
+
+        def half_then_killed(table, where, *args, **kwargs):
+            with open(where, "wb") as half:
+                half.write(b"PAR1 half a file")
+            os.kill(os.getpid(), signal.SIGKILL)
+
+        pq.write_table = half_then_killed
+        Warehouse(sys.argv[1]).write_source("raw_files", "2026-12-07", "f1", _raw_file_row("f1"))
+    """)
+    child = subprocess.run([sys.executable, "-c", dies_writing, str(warehouse.root)],
+                           cwd=PROJECT_ROOT, capture_output=True, text=True)
+    assert child.returncode == -signal.SIGKILL
+    partition = warehouse.partition_dir("raw_files", "2026-12-07")
+    assert not partition.exists() or list(partition.iterdir()) == []
+    assert any(warehouse.staging.root.iterdir())  # the half-written file
+    warehouse.staging.recover()
+    assert list(warehouse.staging.root.iterdir()) == []

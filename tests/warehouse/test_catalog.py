@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
+
 import pyarrow as pa
 import pytest
 
@@ -139,11 +142,36 @@ def test_a_garbage_catalog_is_rebuilt_from_the_lake(warehouse: Warehouse) -> Non
     assert query(warehouse, "SELECT count(*) AS n FROM dead_letters").to_pylist() == [{"n": 1}]
 
 
+def _answers_while(warehouse: Warehouse, sql: str, writes: Callable[[], None]
+                   ) -> tuple[list[str], set[tuple]]:
+    """Two threads query ``sql`` over and over while ``writes()`` runs; (the errors they met,
+    the distinct first rows they got)."""
+    errors: list[str] = []
+    seen: set[tuple] = set()
+    done = threading.Event()
+
+    def read() -> None:
+        while not done.is_set():
+            try:
+                seen.add(tuple(query(warehouse, sql, "America/New_York").to_pylist()[0].values()))
+            except Exception as err:  # any failure is what the test is looking for
+                errors.append(str(err))
+
+    readers = [threading.Thread(target=read) for _ in range(2)]
+    for reader in readers:
+        reader.start()
+    try:
+        writes()
+    finally:
+        done.set()
+        for reader in readers:
+            reader.join()
+    return errors, seen
+
+
 def test_readers_during_swaps_see_the_old_or_the_new_partition(warehouse: Warehouse) -> None:
     """Queries running beside each other and beside a writer that replaces a partition over
     and over: each sees one whole version, and none fails (each has a database of its own)."""
-    import threading
-
     n = 20_000
 
     def write(version: int) -> None:
@@ -153,27 +181,33 @@ def test_readers_during_swaps_see_the_old_or_the_new_partition(warehouse: Wareho
 
     write(1)
     build_catalog(warehouse)
-    errors: list[str] = []
-    seen: set[tuple] = set()
-    done = threading.Event()
-
-    def read() -> None:
-        while not done.is_set():
-            try:
-                row = query(warehouse, "SELECT min(count) AS lo, max(count) AS hi, count(*) AS n "
-                                       "FROM codeword_counts", "America/New_York").to_pylist()[0]
-                seen.add((row["lo"], row["hi"], row["n"]))
-            except Exception as err:  # any failure is what the test is looking for
-                errors.append(str(err))
-
-    readers = [threading.Thread(target=read) for _ in range(2)]
-    for reader in readers:
-        reader.start()
-    for version in range(2, 40):
-        write(version)
-    done.set()
-    for reader in readers:
-        reader.join()
+    errors, seen = _answers_while(
+        warehouse, "SELECT min(count) AS lo, max(count) AS hi, count(*) AS n FROM codeword_counts",
+        lambda: [write(version) for version in range(2, 40)])
     assert errors == []
     assert len(seen) > 1  # the readers did run across the swaps
     assert all(lo == hi and rows == n for lo, hi, rows in seen)
+
+
+def test_readers_while_sources_are_superseded_never_fail(warehouse: Warehouse) -> None:
+    """A writer that replaces one source by another over and over (write the new, retire the
+    old): a query that listed a file a moment before it left runs again and sees the lake as
+    it is then; no reader fails, and each sees one source or both (the overlap is on purpose,
+    see ``pipeline.ingest_worker.ingest_source``), never neither."""
+    n = 2_000
+
+    def letters(file_id: str) -> pa.Table:
+        return pa.table({"file_id": [file_id] * n, "topic": ["/t"] * n,
+                         "log_time_ns": list(range(n)), "msgtype": ["m"] * n, "error": ["e"] * n})
+
+    def supersede_over_and_over() -> None:
+        for k in range(1, 300):
+            warehouse.write_source("dead_letters", "2026-12-07", f"s{k}", letters(f"s{k}"))
+            warehouse.remove_source(f"s{k - 1}")
+
+    warehouse.write_source("dead_letters", "2026-12-07", "s0", letters("s0"))
+    build_catalog(warehouse)
+    errors, seen = _answers_while(warehouse, "SELECT count(*) AS n FROM dead_letters",
+                                  supersede_over_and_over)
+    assert errors == []
+    assert seen and seen <= {(n,), (2 * n,)}
