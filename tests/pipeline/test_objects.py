@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import datetime as dt
 import json
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,9 +20,11 @@ from pipeline.objects import key_objects_for
 from pipeline.objects_learn import registered_clouds
 from simulate.api import SimulationParams, simulate
 from warehouse.lake import Warehouse
+from warehouse.ledger import RunLedger
+from warehouse.lock import WarehouseLock
 from warehouse.tables import TABLES
 
-from ..conftest import run_awh
+from ..conftest import PROJECT_ROOT, run_awh
 
 DAY = dt.date(2026, 12, 7)
 
@@ -151,3 +156,49 @@ def test_object_parameters_reach_the_learner() -> None:
     params = segmentation_params(config, seed=7)
     assert (params.voxel_size_m, params.cluster_eps_m, params.seed) == (0.03, 0.08, 7)
     assert segmentation_params(Config()).voxel_size_m == Config().objects.voxel_size_m
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGKILL], ids=lambda s: s.name)
+def test_a_stop_in_the_objects_stage_then_a_rerun_learns_the_clean_map(
+        logs: Path, tmp_path: Path, signum: signal.Signals) -> None:
+    """The night's objects stage (it runs only when the configuration learns key objects, so
+    test_signals, whose days have no sweeps, leaves it to this file) stopped right after it
+    writes the map: SIGTERM ends it cleanly, SIGKILL leaves its row running; either way the
+    lock is free and the stage run again writes what a clean run writes."""
+    from .test_signals import _STOP_AT
+
+    def new(name: str) -> Warehouse:
+        config = tmp_path / "awh.toml"
+        config.write_text('[objects]\nsource = "learned"\nmin_support = 5\n[ingest]\n'
+                          "quiet_period_s = 0\n", encoding="utf-8")
+        run_awh("init", "--config", str(config), warehouse=tmp_path / name, check=True)
+        return Warehouse(tmp_path / name)
+
+    clean = new("clean")
+    run_awh("ingest", str(logs), warehouse=clean.root, check=True)
+    run_awh("objects", "--date", DAY.isoformat(), warehouse=clean.root, check=True)
+
+    wh = new("stopped")
+    fired = tmp_path / "fired"
+    stopped = subprocess.run(
+        [sys.executable, "-c", _STOP_AT, "objects", signum.name,
+         "warehouse.lake:Warehouse.write_partition", str(fired), "--warehouse", str(wh.root),
+         "nightly", "--date", DAY.isoformat(), "--inbox", str(logs)],
+        cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=300)
+    assert fired.exists(), stopped.stderr
+    [row] = [r for r in RunLedger(wh.runs_dir).read().to_pylist() if r["stage"] == "objects"]
+    if signum == signal.SIGTERM:
+        assert stopped.returncode == 143
+        assert stopped.stderr.strip().splitlines()[-1] == (
+            f"awh: stopped by SIGTERM in stage objects of night {DAY}; run "
+            f"`awh nightly --date {DAY}` again")
+        assert (row["status"], row["error"]) == ("interrupted", "stopped by SIGTERM")
+    else:
+        assert stopped.returncode == -signal.SIGKILL
+        assert row["status"] == "running"
+    assert "Traceback" not in stopped.stderr
+    with WarehouseLock(wh.lock_path):  # free: the kernel dropped the stopped run's lock
+        pass
+    run_awh("objects", "--date", DAY.isoformat(), warehouse=wh.root, check=True)
+    assert (wh.partition_files("key_objects", DAY)[0].read_bytes()
+            == clean.partition_files("key_objects", DAY)[0].read_bytes())

@@ -49,9 +49,9 @@ STOP_AFTER = {
     "report": "pipeline.reporting:_write",  # the day's report in, the index not
     "catalog": "warehouse.catalog:_create_view",  # a temporary catalog half built
 }
+# objects runs only when the configuration learns key objects, from sweeps these days lack:
+# test_objects stops that stage.
 STOPPED = tuple(stage for stage in STAGES if stage in STOP_AFTER)
-NO_OBJECTS = ("objects runs only when the configuration learns key objects, which needs the "
-              "sweeps this small fixture lacks (see test_objects)")
 
 BRONZE = tuple(name for name, spec in TABLES.items()
                if spec.layer is Layer.BRONZE and name != "raw_files")
@@ -265,10 +265,8 @@ def nights(logs: Path, config: Path, tmp_path_factory) -> Nights:
 
 
 @pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
-@pytest.mark.parametrize("stage", STAGES)
+@pytest.mark.parametrize("stage", STOPPED)
 def test_a_stop_in_a_stage(nights: Nights, stage: str, signum: signal.Signals) -> None:
-    if stage not in STOP_AFTER:
-        pytest.skip(NO_OBJECTS)
     stop = nights.chains[signum].stops[stage]
     assert stop.workers is not None, (f"night {D1} never reached {STOP_AFTER[stage]} in "
                                       f"{stage}: exit {stop.returncode}, {stop.stderr}")
