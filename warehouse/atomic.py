@@ -24,19 +24,10 @@ import uuid
 from collections.abc import Callable
 from pathlib import Path
 
-from warehouse.errors import WarehouseError
-
 _AT_FDCWD = -100
 _RENAME_EXCHANGE = 2
 RETIREMENT_GRACE_S = 3600.0
 """How long a replaced partition or removed source file is kept for the readers still on it."""
-
-
-class AtomicWriteError(WarehouseError):
-    def __init__(self, path: Path, reason: str) -> None:
-        self.path = path
-        self.reason = reason
-        super().__init__(f"could not write {str(path)!r}: {reason}; nothing was changed there")
 
 
 def fsync_directory(path: Path) -> None:
