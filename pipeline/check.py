@@ -1,7 +1,7 @@
 """``awh check``: every file of a warehouse read enough to know it is sound (DESIGN §13).
 
 The lake, the run ledger and the catalog are checked by :mod:`warehouse.verify`; the model
-snapshots here, since loading one is the models' business (:mod:`models.vb_state`, which needs
+snapshots here, since loading one is the models' business (:mod:`models.vb.state`, which needs
 neither torch nor the rest of the model to read a state). Three depths:
 
 - ``quick``: Parquet footers and schemas; of a snapshot only its zip directory (a file cut
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 
-from models.vb_state import ARRAY_KEYS, BadStateError, read_state
+from models.vb.state import ARRAY_KEYS, BadStateError, read_state
 from pipeline.errors import PipelineError
 from warehouse.damage import Damage, snapshot_remedy
 from warehouse.lake import Warehouse, parse_partition_name

@@ -195,11 +195,18 @@ def ingest(state: CliState, paths: tuple[Path, ...], force: bool, quiet_period: 
               help="Deployment: start a new file before this many MB of messages (0: never).")
 @click.option("--around-the-clock", is_flag=True,
               help="Deployment: one recording for the whole run, active through the night.")
+@click.option("--difficulty", "difficulty_spec", default="all", show_default=True,
+              metavar="SOURCES",
+              help="What makes people hard to read: all, none, or sources joined by commas, "
+                   "-name to leave one out (jitter, left_right_swap, edge_loss, hand_snap, "
+                   "object_merge, shared_objects, interruptions, partial_views, "
+                   "boundary_noise).")
 def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
-             people_per_day: int | None, **deployment: object) -> None:
+             people_per_day: int | None, difficulty_spec: str, **deployment: object) -> None:
     """Simulate robots watching a kitchen; write real robot logs with ground truth."""
     from simulate.api import DEFAULT_PEOPLE_PER_DAY, SimulationParams
     from simulate.api import simulate as run_simulation
+    from simulate.difficulty import Difficulty
 
     # 0 on the command line is "no limit", None in SimulationParams.
     for key in ("split_minutes", "split_mb"):
@@ -207,6 +214,7 @@ def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
     params = SimulationParams(out=out, days=days, start_date=start_date, seed=seed, format=fmt,
                               robots=robots,
                               people_per_day=people_per_day or DEFAULT_PEOPLE_PER_DAY,
+                              difficulty=Difficulty.parse(difficulty_spec),
                               **deployment)  # type: ignore[arg-type]
     summary = run_simulation(params)
     click.echo(f"simulated {summary.days} days x {summary.robots} robot(s) into {out}")
@@ -222,6 +230,7 @@ def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
                f"{summary.cloud_points:,}; files {len(summary.files)}")
     for label, count in sorted(summary.label_counts.items(), key=lambda kv: -kv[1]):
         click.echo(f"    {label:<28} {count:>4}")
+    click.echo(f"  difficulty          {summary.difficulty}")
 
 
 @cli.command()

@@ -164,14 +164,30 @@ class ModelsSection:
 class VBSection:
     seed_alpha: float = _param(0.005, "α of the Gibbs run that seeds the first night")
     seed_beta: float = _param(0.01, "β of the Gibbs run that seeds the first night")
-    alpha: float = _param(0.005, "online VB document-topic prior α")
-    eta: float = _param(0.01, "online VB topic-word prior η, also given to new codewords")
+    alpha: float = _param(0.5, "online VB document-topic prior α: batch LDA's (models.alpha), "
+                          "not the paper's 0.005, which in benchmarks/vb_study.py scored "
+                          "V-measure 0.484 against 0.498 and in the planted nightly test 1.05x "
+                          "batch LDA's held-out perplexity against 1.015x")
+    eta: float = _param(0.03, "online VB topic-word prior η, also given to new codewords: batch "
+                        "LDA's β (models.beta), not the paper's 0.01, which in "
+                        "benchmarks/vb_study.py scored held-out perplexity 630 against 608 "
+                        "(V-measure within 0.01)")
     batch_size: int = _param(5, "documents per mini-batch")
     kappa: float = _param(0.7, "learning-rate decay κ in (0.5, 1]: rate (τ0 + t)^-κ")
     tau0: float = _param(10.0, "learning-rate delay τ0 >= 0")
     gamma_tolerance: float = _param(1e-3, "E-step stops when the mean change of γ is under this")
     initial_topics: int = _param(0, "topics on the first night; 0: the number of key objects")
     topics_added_per_night: int = _param(1, "topics added each night")
+    new_topic_mass: float = _param(0.1, "a topic added at night starts at η plus this share of "
+                                   "the current topics' mean mass, spread evenly; 0: at the "
+                                   "prior (the paper's), where it takes the first tokens of "
+                                   "every new codeword (planted nightly test: 1.15x batch "
+                                   "LDA's held-out perplexity at 0, 1.015x at 0.1)")
+    min_documents: int = _param(3, "online VB's low-pass filter f: a codeword enters the model "
+                                "once seen in this many documents over the nights so far, "
+                                "held back until then; 1: none (the paper's Experiment 3), "
+                                "where VB's V-measure fell 0.08 under batch LDA's, against "
+                                "0.01 at 3 (benchmarks/vb_study.py)")
     prune_threshold: float = _param(0.01, "a topic whose share of use falls under this is pruned")
     device: str = _param("auto", "torch device: auto (CUDA when present), cpu or cuda")
     threads: int = _param(1, "CPU threads of the VB update; 1 is fastest on small mini-batches")
@@ -327,6 +343,8 @@ def validate(config: Config, source: str = "configuration") -> None:
     _require(v.tau0 >= 0, source, f"vb.tau0 = {v.tau0} must be >= 0")
     _require(v.batch_size >= 1, source, f"vb.batch_size = {v.batch_size} must be >= 1")
     _require(0 <= v.prune_threshold < 1, source, "vb.prune_threshold must be in [0, 1)")
+    _require(v.new_topic_mass >= 0, source, f"vb.new_topic_mass = {v.new_topic_mass} must be >= 0")
+    _require(v.min_documents >= 1, source, f"vb.min_documents = {v.min_documents} must be >= 1")
     _require(v.device in DEVICES, source, f"vb.device = {v.device!r}; use auto, cpu or cuda")
     _require(v.threads >= 1, source, f"vb.threads = {v.threads} must be >= 1")
     _require(v.e_step_dtype in ("float64", "float32"), source,

@@ -5,8 +5,15 @@ Night 1 (no earlier snapshot) seeds the topics with collapsed Gibbs sampling on 
 snapshot of D-1, adds a topic, learns D's whole documents in mini-batches, prunes the topics
 that went unused, and saves the snapshot of D (``models/vb/date=D/state.npz``). Then D's
 documents get their topic proportions, and the ``activities`` partition of D names each
-document's dominant topic. Randomness is seeded from the configured seed and the date, so a
-rerun of D from the same snapshot writes the same bytes; it marks later snapshots stale.
+document's dominant topic.
+
+The low-pass filter (DESIGN §9, ``vb.min_documents`` = f) runs online: a codeword enters
+the model (Gibbs's vocabulary on night 1, a λ column later) once it has been seen in f documents
+over all nights so far; until then the snapshot keeps its counts and held-back statistics
+(`models.vb.low_pass`), and D's topic proportions are fitted on the codewords the model holds.
+
+Randomness is seeded from the configured seed and the date, so a rerun of D from the same
+snapshot writes the same bytes; it marks later snapshots stale.
 """
 
 from __future__ import annotations
@@ -24,11 +31,11 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import torch
 
-from models.corpus import build_corpus
+from models.corpus import Corpus, build_corpus
 from models.gibbs import GibbsLDA
 from models.topic_names import topic_name
 from models.vb import OnlineLDA, VBParams
-from models.vb_state import BadStateError
+from models.vb.state import BadStateError
 from pipeline.config import Config
 from pipeline.errors import PipelineError
 from pipeline.objects import key_objects_for
@@ -67,6 +74,7 @@ class ModelSummary:
     added: list[int] = field(default_factory=list)
     removed: list[int] = field(default_factory=list)
     new_codewords: int = 0
+    held_back: int = 0  # codewords the low-pass filter holds back after the night
     stale_marked: list[dt.date] = field(default_factory=list)
 
 
@@ -95,13 +103,16 @@ def stale_dates(warehouse: Warehouse) -> list[dt.date]:
 
 
 def vb_params(config: Config, date: dt.date, n_topics: int) -> VBParams:
+    """The VB hyperparameters of ``config`` for a model seeded on ``date``, its online low-pass
+    filter (``vb.min_documents``) and new-topic rule (``vb.new_topic_mass``) among them."""
     v = config.vb
     return VBParams(alpha=v.alpha, eta=v.eta, kappa=v.kappa, tau0=v.tau0,
                     batch_size=v.batch_size, gamma_tolerance=v.gamma_tolerance,
                     prune_threshold=v.prune_threshold,
-                    topics_added_per_night=v.topics_added_per_night, n_topics=n_topics,
-                    seed=night_seed(config.warehouse.seed, date), device=v.device,
-                    e_step_dtype=v.e_step_dtype)
+                    topics_added_per_night=v.topics_added_per_night,
+                    new_topic_mass=v.new_topic_mass, min_documents=v.min_documents,
+                    n_topics=n_topics, seed=night_seed(config.warehouse.seed, date),
+                    device=v.device, e_step_dtype=v.e_step_dtype)
 
 
 @contextmanager
@@ -122,7 +133,7 @@ def torch_threads(n: int) -> Iterator[None]:
         torch.set_num_threads(before)
 
 
-def _whole_corpus(warehouse: Warehouse, date: dt.date):
+def _whole_corpus(warehouse: Warehouse, date: dt.date) -> Corpus:
     counts = warehouse.read_partition("codeword_counts", date)
     documents = warehouse.read_partition("documents", date)
     whole = documents.filter(pc.equal(documents["segmentation"], "whole"))
@@ -160,13 +171,15 @@ def _load(warehouse: Warehouse, config: Config, date: dt.date) -> OnlineLDA | No
         raise DamagedFileError(Damage(path, err.problem, snapshot_remedy(earlier[-1]))) from err
 
 
-def _seed(config: Config, corpus, n_topics: int, date: dt.date) -> OnlineLDA:
+def seed_model(config: Config, corpus: Corpus, n_topics: int, date: dt.date) -> OnlineLDA:
+    """The model of night 1: `n_topics` topics from collapsed Gibbs on the night's documents,
+    over the codewords that pass the low-pass filter; the others are held back."""
     gibbs = GibbsLDA(n_topics=n_topics, alpha=config.vb.seed_alpha, beta=config.vb.seed_beta,
                      iterations=config.models.gibbs_iterations,
-                     seed=night_seed(config.warehouse.seed, date)).fit(corpus.matrix)
+                     seed=night_seed(config.warehouse.seed, date))
     model = OnlineLDA(vb_params(config, date, n_topics))
-    return model.seed_from_counts(gibbs.topic_word_counts_, corpus.codeword_ids,
-                                  n_docs=corpus.shape[0])
+    return model.seed_night(corpus.matrix, corpus.codeword_ids,
+                            lambda passed: gibbs.fit(passed).topic_word_counts_)
 
 
 def _save(model: OnlineLDA, warehouse: Warehouse, date: dt.date) -> None:
@@ -260,11 +273,12 @@ def _run_model(run: StageRun, config: Config, date: dt.date) -> ModelSummary:
     if model is None:
         n_topics = config.vb.initial_topics or len(
             key_objects_for(warehouse, config.objects.source, date))
-        model = _seed(config, corpus, n_topics, date)
+        model = seed_model(config, corpus, n_topics, date)
     elif corpus.shape[0]:
         night = model.nightly_update(corpus.matrix, corpus.codeword_ids)
         summary.added, summary.removed = night.added.tolist(), night.removed.tolist()
         summary.new_codewords = night.n_new_codewords
+    summary.held_back = model.n_pending
     run_id = f"{MODEL}:{date.isoformat()}"
     run.input_fingerprint = fingerprint(run_id, corpus.doc_ids.tolist(),
                                         int(corpus.matrix.sum()), asdict(model.params))

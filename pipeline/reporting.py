@@ -3,7 +3,7 @@
 ``write_daily_report`` is the nightly run's last step; ``awh report`` calls the same functions.
 Every report is written atomically and the index is refreshed after each, so a reader never
 sees a half-written page. The paper's figures live with the experiments
-(:mod:`pipeline.experiments` and friends) and are handed to the report from here.
+(:mod:`pipeline.experiments.paper`) and are handed to the report from here.
 """
 
 from __future__ import annotations
@@ -33,9 +33,7 @@ def report_settings(config: Config) -> ReportSettings:
 
 def paper_figures() -> PaperFigures:
     """The paper's Tables 1 to 3 and Experiment 2A's similarities, as the experiments hold them."""
-    from pipeline.experiment3 import PAPER as PAPER_TABLE3
-    from pipeline.experiments import PAPER_EXP2A, PAPER_TABLE1
-    from pipeline.experiments_report import PAPER_TABLE2
+    from pipeline.experiments.paper import PAPER_EXP2A, PAPER_TABLE1, PAPER_TABLE2, PAPER_TABLE3
 
     return PaperFigures(table1=PAPER_TABLE1, exp2a=PAPER_EXP2A, table2=PAPER_TABLE2,
                         table3=PAPER_TABLE3)

@@ -4,14 +4,19 @@ Runs are found in ``model_runs`` by their experiment (``exp1``, ``exp2a``, ``exp
 ``sensitivity``, ``exp3``), their scores in ``evaluations``, their scree data and parameters in
 ``model_runs.params``, their topics in ``topic_words`` and ``document_topics``. Where an
 experiment has several runs of a method, the one in the latest date partition is shown (ties:
-the smallest run id). An experiment that has not run says how to run it. The paper's figures
-arrive as :class:`PaperFigures` (the pipeline owns them).
+the run over the most model seeds, then the smallest run id). A run over several model seeds
+wrote one run per seed, ``...:seed<s>``: the seeds of the run shown are gathered and each
+figure reads ``mean ± sd`` (the sample standard deviation over the seeds); figures drawn from
+one run's topics (confusion matrices, similarity and consistency matrices, topic words) show
+its first seed. An experiment that has not run says how to run it. The paper's figures arrive
+as :class:`PaperFigures` (the pipeline owns them).
 """
 
 from __future__ import annotations
 
 import datetime as dt
 import json
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -28,11 +33,15 @@ METHODS = ("random", "kmeans", "lsa", "lda", "svm")
 TITLES = {"random": "random", "kmeans": "k-means", "lsa": "LSA", "lda": "LDA", "svm": "SVM",
           "vb": "incremental VB"}
 TABLE1_METRICS = ("n_classified", "v_measure", "homogeneity", "completeness", "mutual_info",
-                  "nmi", "accuracy")
-TABLE3_METRICS = ("n_classified", "v_measure", "mutual_info", "nmi", "accuracy")
+                  "nmi", "accuracy", "perplexity")
+TABLE3_METRICS = ("n_classified", "v_measure", "mutual_info", "nmi", "accuracy", "perplexity")
 METRIC_TITLES = {"n_classified": "# classified", "v_measure": "V-measure",
                  "homogeneity": "homogeneity", "completeness": "completeness",
-                 "mutual_info": "mutual information", "nmi": "NMI", "accuracy": "accuracy"}
+                 "mutual_info": "mutual information", "nmi": "NMI", "accuracy": "accuracy",
+                 "perplexity": "held-out perplexity"}
+DIGITS = {"n_classified": 0, "perplexity": 1}
+"""Decimals shown, where not 2."""
+_SEED_SUFFIX = re.compile(r":seed\d+$")
 TOPIC_WORDS_SHOWN = 3
 GROUP_ORDER = ("default", "calculus", "excluded", "qdc_delta", "eta_rho", "qtc_quantisation")
 SECTIONS = (
@@ -79,17 +88,25 @@ class Run:
     input_fingerprint: str
     code_version: str
 
+    @property
+    def group(self) -> str:
+        """The run id without its ``:seed<s>`` suffix: the same for every seed of one run."""
+        return _SEED_SUFFIX.sub("", self.run_id)
+
 
 def _runs(warehouse: Warehouse, experiment: str) -> list[Run]:
-    """Every run of one experiment, latest date first, then by run id."""
+    """Every run of one experiment, latest date first, then the runs over the most model
+    seeds (the most telling figures), then by run id."""
     found = rows(warehouse, f"""
         SELECT run_id, date, params, topics, vocabulary_size, n_documents, input_fingerprint,
                code_version
         FROM model_runs WHERE experiment = {lit(experiment)} ORDER BY date DESC, run_id""")
-    return [Run(r["run_id"], r["run_id"].split(":")[1] if ":" in r["run_id"] else "",
+    runs = [Run(r["run_id"], r["run_id"].split(":")[1] if ":" in r["run_id"] else "",
                 r["date"], params_of(r["params"]), r["topics"] or 0, r["vocabulary_size"] or 0,
                 r["n_documents"] or 0, r["input_fingerprint"] or "", r["code_version"] or "")
             for r in found]
+    return sorted(runs, key=lambda r: (-r.date.toordinal(), -len(r.params.get("seeds", [0])),
+                                       r.run_id))
 
 
 def _latest_by(runs: list[Run], key) -> dict[Any, Run]:
@@ -98,6 +115,51 @@ def _latest_by(runs: list[Run], key) -> dict[Any, Run]:
     for run in runs:
         out.setdefault(key(run), run)
     return out
+
+
+def _seed_groups(runs: list[Run], picked: Mapping[Any, Run]) -> dict[Any, list[Run]]:
+    """Per key, every seed of the picked run: the runs of its date sharing its group."""
+    return {key: [r for r in runs if r.date == run.date and r.group == run.group]
+            for key, run in picked.items()}
+
+
+def _mean_sd(scores: dict[str, dict[str, Any]], runs: list[Run], metric: str
+             ) -> tuple[float | None, float | None]:
+    """A metric's mean over the seeds of a run and its sample sd (None for a single run)."""
+    values = [scores.get(r.run_id, {}).get(metric) for r in runs]
+    values = [v for v in values if v is not None and v == v]
+    if not values:
+        return None, None
+    if len(runs) == 1:
+        return values[0], None
+    return float(np.mean(values)), float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+
+
+def _seed_cell(mean: float | None, sd: float | None, digits: int = 2) -> html.Cell:
+    """``mean ± sd`` over several seeds, the value alone for one."""
+    if sd is None or mean is None:
+        return html.num(mean, digits)
+    return html.Cell(f"{mean:.{digits}f} ± {sd:.{digits}f}", "num")
+
+
+def _seeds_note(groups: Mapping[Any, list[Run]], with_lsa: bool = True) -> str:
+    """What a ``±`` means, where some figure is over several seeds."""
+    n = max((len(g) for g in groups.values()), default=1)
+    if n < 2:
+        return ""
+    lsa = "; LSA is deterministic and fitted once" if with_lsa else ""
+    return html.para(f"Over {n} model seeds: each figure reads mean ± standard deviation{lsa}.",
+                     "note")
+
+
+def _held_out_note(run: Run | None) -> str:
+    """How the held-out perplexity of a run was measured, where it was."""
+    held_out = float(run.params.get("held_out", 0)) if run is not None else 0.0
+    if not held_out:
+        return ""
+    return html.para(f"Held-out perplexity: the model fitted again on {1 - held_out:.0%} of the "
+                     f"clips, scored on the other {held_out:.0%} (a split seeded by the "
+                     "configured seed) by document completion; lower is better.", "note")
 
 
 def _scores(warehouse: Warehouse, run_ids: list[str]) -> dict[str, dict[str, Any]]:
@@ -113,8 +175,13 @@ def _scores(warehouse: Warehouse, run_ids: list[str]) -> dict[str, dict[str, Any
     return out
 
 
-def _ours_paper(ours: float | None, paper: float | None, integer: bool = False) -> list:
-    mine = html.num(int(ours) if integer and ours is not None else ours)
+def _ours_paper(ours: float | None, paper: float | None, integer: bool = False,
+                sd: float | None = None, digits: int = 2) -> list:
+    """Our cell (``mean ± sd`` when ``sd`` is given) and the paper's."""
+    if sd is None:
+        mine = html.num(int(ours) if integer and ours is not None else ours, digits)
+    else:
+        mine = _seed_cell(ours, sd, 0 if integer else digits)
     if paper is None:
         return [mine, html.Cell("", "num paper")]
     return [mine, html.Cell(f"{int(paper)}" if integer else f"{paper:.2f}", "num paper")]
@@ -130,45 +197,53 @@ def _notes(runs) -> str:
 # -- Experiment 1 ----------------------------------------------------------------------------
 
 
-def _exp1_sets(warehouse: Warehouse) -> dict[str, dict[str, Run]]:
-    """objects source -> method -> run, for the latest date of each source."""
+def _exp1_sets(warehouse: Warehouse
+               ) -> tuple[dict[str, dict[str, Run]], dict[str, dict[str, list[Run]]]]:
+    """objects source -> method -> run, for the latest date of each source; and the same with
+    every seed of each run."""
     by_source: dict[str, list[Run]] = {}
     for run in _runs(warehouse, "exp1"):
         by_source.setdefault(str(run.params.get("objects", "configured")), []).append(run)
-    out = {}
+    out, groups = {}, {}
     for source, runs in sorted(by_source.items()):
         latest = [r for r in runs if r.date == runs[0].date]
         out[source] = _latest_by(latest, lambda r: r.method)
-    return out
+        groups[source] = _seed_groups(latest, out[source])
+    return out, groups
 
 
-def _table1(warehouse: Warehouse, sets: dict[str, dict[str, Run]], paper: PaperFigures) -> str:
+def _table1(warehouse: Warehouse, sets: dict[str, dict[str, Run]],
+            groups: dict[str, dict[str, list[Run]]], paper: PaperFigures) -> str:
     if not sets:
         return html.not_run("Experiment 1", "awh experiment exp1")
     parts = []
     for source, by_method in sets.items():
         column = 1 if source == "manual" else 0
         methods = [m for m in METHODS if m in by_method]
-        scores = _scores(warehouse, [r.run_id for r in by_method.values()])
+        seeds = groups[source]
+        scores = _scores(warehouse, [r.run_id for g in seeds.values() for r in g])
         any_run = next(iter(by_method.values()))
         parts.append(f"<h3>{html.esc(source)} key objects</h3>")
         parts.append(html.para(
             f"{any_run.n_documents:,} clip documents, vocabulary {any_run.vocabulary_size:,} "
             f"codewords after the low-pass filter; runs of {any_run.date}. Each cell: ours, "
             "then the paper's (grey)."))
+        parts.append(_held_out_note(by_method.get("lda")))
+        parts.append(_seeds_note(seeds))
         headers = ["metric"] + [h for m in methods for h in (TITLES[m], "paper")]
         table_rows = []
         for metric in TABLE1_METRICS:
             line: list[Any] = [METRIC_TITLES[metric]]
             for m in methods:
-                value = scores.get(by_method[m].run_id, {}).get(metric)
+                mean, sd = _mean_sd(scores, seeds[m], metric)
                 p = paper.table1.get(metric, {}).get(m)
-                line += _ours_paper(value, p[column] if p else None,
-                                    integer=metric == "n_classified")
+                line += _ours_paper(mean, p[column] if p else None,
+                                    integer=metric == "n_classified", sd=sd,
+                                    digits=DIGITS.get(metric, 2))
             table_rows.append(line)
         parts.append(html.table(headers, table_rows, wide=True))
         parts.append(_notes(by_method[m] for m in methods))
-        ours = [scores.get(by_method[m].run_id, {}).get("v_measure") for m in methods]
+        ours = [_mean_sd(scores, seeds[m], "v_measure")[0] for m in methods]
         theirs = [(paper.table1.get("v_measure", {}).get(m) or (np.nan, np.nan))[column]
                   for m in methods]
         png = figures.paired_bars([TITLES[m] for m in methods],
@@ -300,32 +375,45 @@ def _exp2a(warehouse: Warehouse, paper: PaperFigures) -> tuple[str, list[Run]]:
     if not runs:
         return html.not_run("Experiment 2A", "awh experiment exp2a"), []
     latest = [r for r in runs if r.date == runs[0].date]
-    pick = _latest_by(latest, lambda r: (r.method, r.params.get("documents")))
-    scores = _scores(warehouse, [r.run_id for r in pick.values()])
+    by_id = {r.run_id: r for r in latest}
+    # Concat runs from before the concat build was a parameter used the stored encoding.
+    concats = _latest_by([r for r in latest if r.params.get("documents") == "concat"],
+                         lambda r: (r.method, str(r.params.get("concat", "encoded"))))
+    groups = _seed_groups(latest, concats)
+    scores = _scores(warehouse, [r.run_id for g in groups.values() for r in g])
     parts, table_rows, used = [], [], []
     for method in ("lda", "lsa"):
-        clip, concat = pick.get((method, "clip")), pick.get((method, "concat"))
-        if clip is None or concat is None:
-            continue
-        used += [clip, concat]
-        s = scores.get(concat.run_id, {})
-        detail = json.loads(s.get("_detail:matched_cosine") or "{}")
-        pairs = [tuple(p) for p in detail.get("pairs", [])]
-        table_rows.append([TITLES[method], *_ours_paper(s.get("matched_cosine"),
-                                                        paper.exp2a.get(method)),
-                           html.num(len(pairs))])
-        a, b = _topic_vectors(warehouse, clip.run_id), _topic_vectors(warehouse, concat.run_id)
-        sims = _cosines(a, b)
-        png = figures.matrix(sims, [f"clip {t}" for t in sorted(a)],
-                             [f"concat {t}" for t in sorted(b)],
-                             f"{TITLES[method]}: cosine similarity of topics", "concat topic",
-                             "clip topic", marks=pairs)
-        parts.append(html.figure(png, f"similarity matrix of {TITLES[method]} topics",
-                                 f"{TITLES[method]}: |cosine| between clip topics and concat "
-                                 "topics over their stored heaviest codewords; outlined: the "
-                                 "Hungarian matching."))
-    head = html.table(["method", "mean matched cosine", "paper", "pairs"], table_rows)
-    return head + html.pair(*parts), used
+        for build in ("summed", "encoded"):
+            concat = concats.get((method, build))
+            if concat is None:
+                continue
+            s = scores.get(concat.run_id, {})
+            detail = json.loads(s.get("_detail:matched_cosine") or "{}")
+            clip = by_id.get(detail.get("clip_run", ""))
+            if clip is None:
+                continue
+            used += [clip, *groups[(method, build)]]
+            pairs = [tuple(p) for p in detail.get("pairs", [])]
+            mean, sd = _mean_sd(scores, groups[(method, build)], "matched_cosine")
+            table_rows.append([TITLES[method], build,
+                               *_ours_paper(mean, paper.exp2a.get(method), sd=sd),
+                               html.num(len(pairs))])
+            a = _topic_vectors(warehouse, clip.run_id)
+            b = _topic_vectors(warehouse, concat.run_id)
+            png = figures.matrix(_cosines(a, b), [f"clip {t}" for t in sorted(a)],
+                                 [f"concat {t}" for t in sorted(b)],
+                                 f"{TITLES[method]} ({build}): cosine similarity of topics",
+                                 "concat topic", "clip topic", marks=pairs)
+            parts.append(html.figure(png, f"similarity matrix of {TITLES[method]} topics",
+                                     f"{TITLES[method]}, {build} concats: |cosine| between "
+                                     "clip topics and concat topics over their stored "
+                                     "heaviest codewords; outlined: the Hungarian matching."))
+    head = html.table(["method", "concat documents", "mean matched cosine", "paper", "pairs"],
+                      table_rows)
+    note = html.para("Concat documents: summed, each observation's clip bags added up (the "
+                     "clips' own encoding); encoded, the joined frames encoded as one "
+                     "sequence.", "note")
+    return head + note + _seeds_note(groups) + html.pair(*parts), used
 
 
 def _exp2b(warehouse: Warehouse) -> tuple[str, list[Run]]:
@@ -334,15 +422,16 @@ def _exp2b(warehouse: Warehouse) -> tuple[str, list[Run]]:
         return html.not_run("Experiment 2B", "awh experiment exp2b"), []
     latest = [r for r in runs if r.date == runs[0].date]
     pick = _latest_by(latest, lambda r: int(r.params.get("low_pass", 0)))
-    scores = _scores(warehouse, [r.run_id for r in pick.values()])
+    groups = _seed_groups(latest, pick)
+    scores = _scores(warehouse, [r.run_id for g in groups.values() for r in g])
     parts, table_rows = [], []
     for f in sorted(pick):
         run = pick[f]
         s = scores.get(run.run_id, {})
         table_rows.append([html.num(f), html.num(run.n_documents), html.num(run.vocabulary_size),
-                           html.num(run.topics), html.num(s.get("v_measure")),
-                           html.num(int(s["n_classified"]) if s.get("n_classified") is not None
-                                    else None)])
+                           html.num(run.topics),
+                           _seed_cell(*_mean_sd(scores, groups[f], "v_measure")),
+                           _seed_cell(*_mean_sd(scores, groups[f], "n_classified"), digits=0)])
         detail = json.loads(next((v for k, v in sorted(s.items())
                                   if k.startswith("_detail:") and v), None) or "{}")
         labels, matrix = detail.get("labels", []), np.asarray(detail.get("matrix", []), float)
@@ -357,7 +446,8 @@ def _exp2b(warehouse: Warehouse) -> tuple[str, list[Run]]:
                 "hold the label (the paper's Fig. 14)."))
     head = html.table(["low-pass filter", "documents", "vocabulary", "topics",
                        "V-measure (one-label observations)", "classified"], table_rows)
-    return head + html.pair(*parts), list(pick.values())
+    used = [r for g in groups.values() for r in g]
+    return head + _seeds_note(groups, with_lsa=False) + html.pair(*parts), used
 
 
 # -- Tables 2 and 3 --------------------------------------------------------------------------
@@ -373,7 +463,8 @@ def _table2(warehouse: Warehouse, paper: PaperFigures) -> tuple[str, list[Run]]:
         return (str(v.get("group", "")), str(v.get("value", "")), r.method)
 
     pick = _latest_by(runs, key)
-    scores = _scores(warehouse, [r.run_id for r in pick.values()])
+    groups = _seed_groups(runs, pick)
+    scores = _scores(warehouse, [r.run_id for g in groups.values() for r in g])
     paper_order = {gv: k for k, gv in enumerate(paper.table2)}
 
     def order(gv: tuple[str, str]) -> tuple[int, int, str]:
@@ -391,13 +482,13 @@ def _table2(warehouse: Warehouse, paper: PaperFigures) -> tuple[str, list[Run]]:
         line: list[Any] = [group.replace("_", " "), value, html.num(some.vocabulary_size),
                            html.Cell(f"{int(p[0]):,}" if p else "", "num paper")]
         for k, m in enumerate(methods):
-            run = pick.get((group, value, m))
-            ours = scores.get(run.run_id, {}).get("v_measure") if run else None
-            line += _ours_paper(ours, p[k + 1] if p else None)
+            mean, sd = _mean_sd(scores, groups.get((group, value, m), []), "v_measure")
+            line += _ours_paper(mean, p[k + 1] if p else None, sd=sd)
         table_rows.append(line)
     return (html.para("V-measure of each variant of the encoder; the vocabulary is after the "
-                      "low-pass filter.") + html.table(headers, table_rows, wide=True),
-            list(pick.values()))
+                      "low-pass filter.") + _seeds_note(groups)
+            + html.table(headers, table_rows, wide=True),
+            [r for g in groups.values() for r in g])
 
 
 def _table3(warehouse: Warehouse, paper: PaperFigures) -> tuple[str, list[Run]]:
@@ -406,26 +497,30 @@ def _table3(warehouse: Warehouse, paper: PaperFigures) -> tuple[str, list[Run]]:
         return html.not_run("Experiment 3", "awh experiment exp3"), []
     latest = [r for r in runs if r.date == runs[0].date]
     pick = _latest_by(latest, lambda r: r.method)
-    scores = _scores(warehouse, [r.run_id for r in pick.values()])
+    groups = _seed_groups(latest, pick)
+    scores = _scores(warehouse, [r.run_id for g in groups.values() for r in g])
     headers = ["method"] + [METRIC_TITLES[m] for m in TABLE3_METRICS] + ["paper V-measure"]
     table_rows = []
     for m in ("lda", "vb", "svm"):
         if m not in pick:
             continue
-        s = scores.get(pick[m].run_id, {})
         line: list[Any] = [TITLES[m] if m != "lda" else "standard LDA"]
         for metric in TABLE3_METRICS:
-            v = s.get(metric)
-            line.append(html.num(int(v) if metric == "n_classified" and v is not None else v))
+            mean, sd = _mean_sd(scores, groups[m], metric)
+            if sd is None and metric == "n_classified" and mean is not None:
+                line.append(html.num(int(mean)))
+            else:
+                line.append(_seed_cell(mean, sd, DIGITS.get(metric, 2)))
         p = paper.table3.get(m)
         line.append(html.Cell(f"{p:.2f}" if p is not None else "", "num paper"))
         table_rows.append(line)
-    body = html.table(headers, table_rows) + _notes(pick[m] for m in sorted(pick))
+    body = (html.table(headers, table_rows) + _notes(pick[m] for m in sorted(pick))
+            + _held_out_note(pick.get("vb")) + _seeds_note(groups, with_lsa=False))
     history = pick["vb"].params.get("topics_per_day") if "vb" in pick else None
     if history:
         body += html.para("Topics of the incremental model day by day: "
                           + ", ".join(str(n) for n in history) + ".")
-    return body, list(pick.values())
+    return body, [r for g in groups.values() for r in g]
 
 
 # -- topics ----------------------------------------------------------------------------------
@@ -472,13 +567,13 @@ def _topic_summaries(warehouse: Warehouse, sets: dict[str, dict[str, Run]]) -> s
 def experiments_report(warehouse: Warehouse, settings: ReportSettings,
                        paper: PaperFigures) -> str:
     """The HTML of the experiments report; sections of experiments not run say so."""
-    sets = _exp1_sets(warehouse)
+    sets, groups = _exp1_sets(warehouse)
     exp2a, runs2a = _exp2a(warehouse, paper)
     exp2b, runs2b = _exp2b(warehouse)
     table2, runs2 = _table2(warehouse, paper)
     table3, runs3 = _table3(warehouse, paper)
     bodies = {
-        "table1": _table1(warehouse, sets, paper),
+        "table1": _table1(warehouse, sets, groups, paper),
         "confusion": _confusion_section(warehouse, sets),
         "scree": _scree_section(sets),
         "exp2a": exp2a,
@@ -487,7 +582,9 @@ def experiments_report(warehouse: Warehouse, settings: ReportSettings,
         "table3": table3,
         "topics": _topic_summaries(warehouse, sets),
     }
-    used = [r for m in sets.values() for r in m.values()] + runs2a + runs2b + runs2 + runs3
+    used = [r for m in groups.values() for g in m.values() for r in g]
+    used += runs2a + runs2b + runs2 + runs3
+    used = list({r.run_id: r for r in used}.values())  # a clip run serves both concat builds
     inputs = [(f"run {r.run_id} ({r.n_documents} documents, {r.vocabulary_size} codewords)",
                r.input_fingerprint, r.code_version) for r in used]
     sections = [html.Section(a, t, bodies[a]) for a, t in SECTIONS if a in bodies]

@@ -173,6 +173,20 @@ CLASSES: dict[str, ActivityClass] = {
     )
 }
 
+#: Activities that use a neighbour's object too (``shared_objects``): the second object and the
+#: hand motions there, in that object's frame. The kettle is filled at the sink, tea is poured
+#: from the kettle, a washed cup is put down by the kettle, a print job is released at the
+#: printer's screen and a printout picked up from the tray.
+SHARED: dict[str, tuple[str, tuple[Phase, ...]]] = {
+    "use_kettle": ("sink", (Phase(0.0, 0.14, "active", (0.05, 0.0, 0.18)),)),
+    "take_tea_coffee": ("kettle", (Phase(0.38, 0.58, "active", (0.0, 0.0, 0.12),
+                                         (0.08, 0.15, 0.1)),)),
+    "wash_cup": ("kettle", (Phase(0.9, 1.0, "active", (0.1, -0.2, -0.08)),)),
+    "use_printer_interface": ("paper_tray", (Phase(0.82, 1.0, "active", _Z, (0.05, 0.0, 0.03)),)),
+    "take_printout_from_tray": ("printer_screen", (
+        Phase(0.0, 0.14, "active", _Z, amplitude=(0.02, 0.04, 0.02), frequency=1.0),)),
+}
+
 #: The paper's annotated counts over its week, by label (total 493).
 PAPER_COUNTS: dict[str, int] = {
     "wash_cup": 82,

@@ -36,6 +36,7 @@ import numpy as np
 from simulate.activities import LABELS
 from simulate.clock import day_seconds, zone
 from simulate.day import DayResult, simulate_day
+from simulate.difficulty import Difficulty
 from simulate.errors import OutputExistsError, SimulationParamsError
 from simulate.layouts import DailyLayout, DeploymentLayout
 from simulate.recorder import SplitRule
@@ -131,6 +132,7 @@ class SimulationParams:
     split_minutes: float | None = 10.0
     split_mb: float | None = None
     around_the_clock: bool = False
+    difficulty: Difficulty = field(default_factory=Difficulty)
 
     def __post_init__(self) -> None:
         checks = (
@@ -192,6 +194,8 @@ class SimulationSummary:
         Share of observed people with no annotated clip.
     skeleton_messages : int
     cloud_points : int
+    difficulty : str
+        The sources of difficulty simulated (:meth:`simulate.difficulty.Difficulty.spec`).
     files : tuple of str
         Paths written, relative to ``out``.
     """
@@ -210,7 +214,8 @@ class SimulationSummary:
     no_activity_share: float
     skeleton_messages: int
     cloud_points: int
-    files: tuple[str, ...] = field(repr=False)
+    difficulty: str = "all"
+    files: tuple[str, ...] = field(repr=False, default=())
 
     def to_dict(self) -> dict:
         """A JSON-ready dict (without the file list)."""
@@ -233,6 +238,7 @@ class SimulationSummary:
             "clips per label: " + ", ".join(f"{k} {v}" for k, v in self.label_counts.items()),
             f"skeleton messages: {self.skeleton_messages}, sweep points: {self.cloud_points}, "
             f"files: {len(self.files)}",
+            f"difficulty: {self.difficulty}",
         ]
         return out
 
@@ -268,7 +274,8 @@ def _summarise(days: list[DayResult], params: SimulationParams, files: list[str]
         clips=len(clip_len), poses_per_clip_mean=round(cm, 3), poses_per_clip_std=round(csd, 3),
         label_counts={lb: labels.get(lb, 0) for lb in LABELS},
         no_activity_share=round(1 - len(labelled & observed) / max(len(observed), 1), 4),
-        skeleton_messages=messages, cloud_points=points, files=tuple(files))
+        skeleton_messages=messages, cloud_points=points, difficulty=params.difficulty.spec(),
+        files=tuple(files))
 
 
 def simulate(params: SimulationParams) -> SimulationSummary:
@@ -314,7 +321,8 @@ def simulate(params: SimulationParams) -> SimulationSummary:
                            robots=params.robots, n_waypoints=params.waypoints,
                            log_period=params.log_period, sweeps=sweeps, world=world,
                            time_zone=params.time_zone, span=span,
-                           state_period_s=params.state_period_s)
+                           state_period_s=params.state_period_s,
+                           difficulty=params.difficulty)
         visited += len(day.plans)
         written, recording_of = layout.write_day(day)
         files += [str(p.relative_to(out)) for p in written]

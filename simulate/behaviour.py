@@ -1,9 +1,7 @@
 """People's visits: when they come, where they walk, what they do, and when they leave.
 
-A visit is planned as *knots*: times and floor positions that the body follows by linear
-interpolation (walking between them, standing where two knots share a position), heading knots,
-and hand events towards targets in the map frame. The body model (:mod:`simulate.body`) turns a
-plan into joint positions at any frame times, all at once.
+A visit is planned as knots, headings and hand events (:mod:`simulate.planner`); the body model
+(:mod:`simulate.body`) turns a plan into joint positions at any frame times, all at once.
 
 Visitors come through the working day with peaks at the morning coffee, lunch and afternoon tea.
 About a quarter of them do no labelled activity: they walk past, wait, chat or make a phone call.
@@ -12,12 +10,16 @@ Rare one-off behaviours (cutting a birthday cake, watering the plant...) happen 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from simulate.activities import CLASSES, NO_ACTIVITY_SHARE, ROUTINES, ActivityClass
+from simulate import difficulty as knobs
+from simulate.activities import CLASSES, NO_ACTIVITY_SHARE, ROUTINES
+from simulate.difficulty import Difficulty
+from simulate.planner import Episode, HandEvent, Plan, Planner
 from simulate.world import World
+
+__all__ = ["Episode", "HandEvent", "Plan", "arrival_rate", "arrival_times", "plan_night_visit",
+           "plan_visit"]
 
 #: Working day, seconds after local midnight.
 DAY_START_S = 8 * 3600.0
@@ -32,199 +34,6 @@ _NIGHT_BASE, _EVENING_FALL_H, _MORNING_RISE_H = 0.06, 2.0, 0.75
 
 _ONE_OFFS = ("cut_birthday_cake", "water_the_plant", "read_notice_board", "stretch",
              "pick_up_from_floor", "phone_call")
-
-
-@dataclass(frozen=True)
-class HandEvent:
-    """One hand moving to a target and back.
-
-    Parameters
-    ----------
-    t0, t1 : float
-        Start and end, seconds after midnight; the hand ramps in and out inside the interval.
-    hand : int
-        0 left, 1 right.
-    p0, p1 : ndarray of shape (3,)
-        Target at the start and end (linear drift). Map frame, metres; with ``body`` they are
-        chest-relative (forward, left, up) metres.
-    amplitude : ndarray of shape (3,)
-        Oscillation amplitude (map frame; body frame with ``body``), metres.
-    frequency : float
-        Oscillation frequency, Hz.
-    body : bool
-        Targets are chest-relative.
-    """
-
-    t0: float
-    t1: float
-    hand: int
-    p0: np.ndarray
-    p1: np.ndarray
-    amplitude: np.ndarray
-    frequency: float
-    body: bool
-
-
-@dataclass(frozen=True)
-class Episode:
-    """An activity done during a visit (labelled or not)."""
-
-    name: str
-    label: str | None
-    target: str
-    t0: float
-    t1: float
-
-
-@dataclass
-class Plan:
-    """A person's whole visit.
-
-    Attributes
-    ----------
-    person_id : int
-        Unique within the day.
-    height : float
-        Body height, metres.
-    knot_t, knot_xy : ndarray of shape (k,), (k, 2)
-        Position knots (seconds after midnight; metres).
-    head_t, head_a : ndarray of shape (h,)
-        Heading knots (seconds; radians, unwrapped).
-    events : list of HandEvent
-    episodes : list of Episode
-    """
-
-    person_id: int
-    height: float
-    knot_t: list[float] = field(default_factory=list)
-    knot_xy: list[tuple[float, float]] = field(default_factory=list)
-    head_t: list[float] = field(default_factory=list)
-    head_a: list[float] = field(default_factory=list)
-    events: list[HandEvent] = field(default_factory=list)
-    episodes: list[Episode] = field(default_factory=list)
-
-    @property
-    def t_start(self) -> float:
-        """Arrival, seconds after midnight."""
-        return self.knot_t[0]
-
-    @property
-    def t_end(self) -> float:
-        """Departure, seconds after midnight."""
-        return self.knot_t[-1]
-
-
-class _Planner:
-    """Builds one plan step by step: walk, face, stand, act."""
-
-    def __init__(self, plan: Plan, rng: np.random.Generator, world: World, t: float,
-                 start: tuple[float, float]) -> None:
-        self.plan, self.rng, self.world = plan, rng, world
-        self.t = t
-        self.xy = np.asarray(start, dtype=float)
-        self.heading = 0.0
-        self.speed = float(np.clip(rng.normal(1.15, 0.15), 0.7, 1.6))
-        self.active = 1 if rng.random() < 0.85 else 0  # right-handed mostly
-        self._knot(self.t, self.xy)
-
-    def _knot(self, t: float, xy: np.ndarray) -> None:
-        self.plan.knot_t.append(t)
-        self.plan.knot_xy.append((float(xy[0]), float(xy[1])))
-
-    def _face(self, t: float, angle: float) -> None:
-        # Unwrap against the previous heading so interpolation turns the short way.
-        if self.plan.head_a:
-            prev = self.plan.head_a[-1]
-            angle = prev + (angle - prev + np.pi) % (2 * np.pi) - np.pi
-        self.plan.head_t.append(t)
-        self.plan.head_a.append(angle)
-        self.heading = angle
-
-    def walk_to(self, goal: tuple[float, float]) -> None:
-        """Walk along the world's path graph to a floor point."""
-        path = self.world.path((self.xy[0], self.xy[1]), goal)
-        for corner in path[1:]:
-            d = corner - self.xy
-            dist = float(np.hypot(*d))
-            if dist < 1e-3:
-                continue
-            dt = dist / self.speed
-            self._face(self.t + min(0.3, dt / 2), float(np.arctan2(d[1], d[0])))
-            self.t += dt
-            self.xy = corner.astype(float)
-            self._knot(self.t, self.xy)
-            self._face(self.t, self.heading)
-
-    def stand(self, seconds: float, facing: float | None = None) -> None:
-        """Stand still (turning to ``facing`` in the first 0.6 s)."""
-        if facing is not None:
-            self._face(self.t + min(0.6, seconds / 2), facing)
-        self.t += seconds
-        self._knot(self.t, self.xy)
-        self._face(self.t, self.heading)
-
-    def act(self, cls: ActivityClass) -> None:
-        """Walk to where ``cls`` happens, face it, do its hand motions."""
-        rng, world = self.rng, self.world
-        target = cls.target
-        if target == "waste_bin":
-            bins = ("waste_bin_1", "waste_bin_2")
-            target = min(bins, key=lambda b: np.hypot(*(np.array(world.key_objects[b].stand)
-                                                        - self.xy)))
-        if target in world.key_objects:
-            obj = world.key_objects[target]
-            point, stand = np.array(obj.interaction), np.array(obj.stand)
-        elif target == "here":
-            point = np.r_[self.xy + 0.5 * np.array([np.cos(self.heading), np.sin(self.heading)]),
-                          1.0]
-            stand = self.xy.copy()
-        else:
-            point = np.array(world.places[target])
-            stand = _stand_for(point)
-        # People do not stand on the same spot twice: a few centimetres of jitter.
-        stand = stand + rng.normal(0.0, 0.06, 2)
-        if np.hypot(*(stand - self.xy)) > 0.05:
-            self.walk_to((float(stand[0]), float(stand[1])))
-        u = np.r_[stand - point[:2], 0.0]
-        u /= max(np.linalg.norm(u), 1e-6)  # from the object towards the person
-        left = np.array([u[1], -u[0], 0.0])  # the person's left when facing the object
-        facing = float(np.arctan2(-u[1], -u[0]))
-        duration = float(cls.median_s * np.exp(rng.normal(0.0, cls.sigma)))
-        # People mostly use their dominant hand, but not always.
-        active = self.active if rng.random() > 0.2 else 1 - self.active
-        turn = min(0.6, duration / 3)
-        self._face(self.t + turn, facing)
-        t0 = self.t + turn
-        for ph in cls.phases:
-            hands = (0, 1) if ph.hand == "both" else (
-                active if ph.hand == "active" else 1 - active,)
-            for hand in hands:
-                side = 1.0 if hand == 0 else -1.0
-                # 'both' puts the hands side by side, 8 cm apart.
-                spread = 0.04 * side if ph.hand == "both" else 0.0
-                shift = np.array([0.0, spread, 0.0])
-                off0 = np.array(ph.offset0) + shift
-                off1 = np.array(ph.offset1 if ph.offset1 is not None else ph.offset0) + shift
-                if ph.body:
-                    p0, p1, amp = off0, off1, np.array(ph.amplitude)
-                else:
-                    basis = np.stack([u, left, [0.0, 0.0, 1.0]], 1)
-                    p0, p1 = point + basis @ off0, point + basis @ off1
-                    amp = np.abs(basis) @ np.array(ph.amplitude)
-                self.plan.events.append(HandEvent(
-                    t0 + ph.start * duration, t0 + ph.end * duration, hand, p0, p1, amp,
-                    ph.frequency * float(rng.uniform(0.8, 1.25)), ph.body))
-        self.plan.episodes.append(Episode(cls.name, cls.label, target, t0, t0 + duration))
-        self.t = t0 + duration
-        self._knot(self.t, self.xy)
-        self._face(self.t, self.heading)
-
-
-def _stand_for(point: np.ndarray) -> np.ndarray:
-    """A floor spot 0.55 m from a place, on the room's side of it."""
-    centre = np.array([3.5, 2.5])
-    d = centre - point[:2]
-    return point[:2] + 0.55 * d / np.linalg.norm(d)
 
 
 def arrival_rate(hours: np.ndarray) -> np.ndarray:
@@ -267,8 +76,31 @@ def arrival_times(n: int, rng: np.random.Generator, start_s: float = DAY_START_S
     return np.sort(np.minimum(times, end_s - 600.0))
 
 
+def _enter(person_id: int, t: float, rng: np.random.Generator, world: World,
+           difficulty: Difficulty | None = None, extra: np.random.Generator | None = None
+           ) -> tuple[Plan, Planner, str]:
+    """A visitor coming in through a random entrance: the plan, its planner, the entrance."""
+    entrances = list(world.entrances)
+    entry = entrances[int(rng.integers(len(entrances)))]
+    plan = Plan(person_id, float(np.clip(rng.normal(1.72, 0.09), 1.5, 2.0)))
+    outside, inside = world.entrances[entry]
+    p = Planner(plan, rng, world, t, outside, difficulty, extra)
+    p.walk_to(inside)
+    return plan, p, entry
+
+
+def _nests(p: Planner, first: str, then: str) -> bool:
+    """Whether the routine's next activity ``then`` is done in the middle of ``first``."""
+    if not p.difficulty.interruptions:
+        return False
+    _, _, a = p.stand_of(CLASSES[first])
+    _, _, b = p.stand_of(CLASSES[then])
+    return bool(np.hypot(*(a - b)) < knobs.NEST_DISTANCE_M and p.extra.random() < knobs.NEST_PROB)
+
+
 def plan_visit(person_id: int, t: float, rng: np.random.Generator, world: World,
-               weights: np.ndarray) -> list[Plan]:
+               weights: np.ndarray, difficulty: Difficulty | None = None,
+               extra: np.random.Generator | None = None) -> list[Plan]:
     """Plan one visitor's visit (two plans when they meet someone for a chat).
 
     Parameters
@@ -281,17 +113,17 @@ def plan_visit(person_id: int, t: float, rng: np.random.Generator, world: World,
     world : World
     weights : ndarray of shape (len(ROUTINES),)
         Routine probabilities (:func:`simulate.activities.routine_weights`).
+    difficulty : Difficulty, optional
+        Whether activities share objects and get interrupted or nested (default: none).
+    extra : numpy Generator, optional
+        The stream those choices are drawn from.
 
     Returns
     -------
     list of Plan
     """
+    plan, p, entry = _enter(person_id, t, rng, world, difficulty, extra)
     entrances = list(world.entrances)
-    entry = entrances[int(rng.integers(len(entrances)))]
-    plan = Plan(person_id, float(np.clip(rng.normal(1.72, 0.09), 1.5, 2.0)))
-    outside, inside = world.entrances[entry]
-    p = _Planner(plan, rng, world, t, outside)
-    p.walk_to(inside)
     plans = [plan]
     exit_ = entry if rng.random() < 0.7 else entrances[int(rng.integers(len(entrances)))]
 
@@ -314,12 +146,21 @@ def plan_visit(person_id: int, t: float, rng: np.random.Generator, world: World,
             p.stand(float(np.exp(rng.normal(np.log(12.0), 0.8))), np.pi / 2)
     else:
         routine = ROUTINES[int(rng.choice(len(ROUTINES), p=weights))]
-        for name in routine:
+        skip = False
+        for k, name in enumerate(routine):
+            if skip:
+                skip = False
+                continue
             if name == "opening_double_doors":
                 exit_ = "double_door"
             if name in ("use_kettle", "take_tea_coffee") and rng.random() < 0.35:
                 p.act(CLASSES["take_cup_from_shelves"])
-            p.act(CLASSES[name])
+            then = routine[k + 1] if k + 1 < len(routine) else None
+            if then is not None and then != "opening_double_doors" and _nests(p, name, then):
+                p.act(CLASSES[name], nested=CLASSES[then])
+                skip = True
+            else:
+                p.act(CLASSES[name])
             if name == "use_kettle" and rng.random() < 0.7:  # waiting for the water to boil
                 p.stand(float(np.exp(rng.normal(np.log(100.0), 0.6))))
             elif rng.random() < 0.25:
@@ -334,7 +175,7 @@ def plan_visit(person_id: int, t: float, rng: np.random.Generator, world: World,
     return plans
 
 
-def _chat(p: _Planner, partner_id: int, rng: np.random.Generator, world: World) -> Plan:
+def _chat(p: Planner, partner_id: int, rng: np.random.Generator, world: World) -> Plan:
     """Two people meet in the room and talk, facing each other; returns the partner's plan."""
     spot = world.nav_nodes[int(rng.integers(len(world.nav_nodes)))]
     p.walk_to((float(spot[0]), float(spot[1])))
@@ -345,7 +186,7 @@ def _chat(p: _Planner, partner_id: int, rng: np.random.Generator, world: World) 
     partner = Plan(partner_id, float(np.clip(rng.normal(1.72, 0.09), 1.5, 2.0)))
     entry = list(world.entrances)[int(rng.integers(len(world.entrances)))]
     outside, inside = world.entrances[entry]
-    q = _Planner(partner, rng, world, p.t - 20.0 * float(rng.random()), outside)
+    q = Planner(partner, rng, world, p.t - 20.0 * float(rng.random()), outside)
     q.walk_to(inside)
     q.walk_to((float(other_xy[0]), float(other_xy[1])))
     start = max(p.t, q.t)
@@ -390,12 +231,8 @@ def plan_night_visit(person_id: int, t: float, spot: tuple[float, float], until:
     -------
     Plan
     """
-    entrances = list(world.entrances)
-    entry = entrances[int(rng.integers(len(entrances)))]
-    plan = Plan(person_id, float(np.clip(rng.normal(1.72, 0.09), 1.5, 2.0)))
+    plan, p, entry = _enter(person_id, t, rng, world)
     outside, inside = world.entrances[entry]
-    p = _Planner(plan, rng, world, t, outside)
-    p.walk_to(inside)
     p.walk_to(spot)
     p.stand(max(until - p.t, 1.0), facing)
     p.walk_to(inside)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ingest.msgs.definitions import JOINT_NAMES
-from simulate.behaviour import HandEvent, Plan
+from simulate.planner import HandEvent, Plan
 
 J = {name: i for i, name in enumerate(JOINT_NAMES)}
 

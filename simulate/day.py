@@ -14,11 +14,14 @@ from functools import cache
 
 import numpy as np
 
+from simulate import difficulty as knobs
 from simulate.activities import CLASSES, LABELS, routine_weights
-from simulate.behaviour import Episode, Plan, arrival_times, plan_night_visit, plan_visit
+from simulate.behaviour import arrival_times, plan_night_visit, plan_visit
 from simulate.body import Dimensions, pose_sequence
 from simulate.clock import midnight_ns as local_midnight_ns
+from simulate.difficulty import Difficulty
 from simulate.geometry import CameraModel, CameraPose, segment_hits_boxes
+from simulate.planner import Episode, Plan
 from simulate.robot import RobotDay, plan_robot_day
 from simulate.schedule import DAILY, NIGHT_ARRIVAL_S, NIGHT_STAY_S, DaySpan, night_spot
 from simulate.sensing import PersonFrames, Track, sense_session
@@ -28,6 +31,8 @@ from simulate.world import World
 _STREAM_PEOPLE, _STREAM_ROBOT, _STREAM_SENSING, _STREAM_SWEEP = 0, 1, 2, 3
 STREAM_WRITER = 4  # for writers that add noise of their own (the Leeds CPM copies)
 _STREAM_NIGHT = 5  # the deployment's night visitor (its own stream: the others stay as they are)
+_STREAM_ANNOTATOR = 6  # the annotators' boundary errors
+_STREAM_BEHAVIOUR = 7  # interruptions and nested activities
 #: Person id of the night visitor (visitors count from 0, chat partners from 100000).
 NIGHT_VISITOR_ID = 200000
 OCCLUDER_KINDS = ("furniture", "key", "clutter")
@@ -148,7 +153,8 @@ def label_visibility(world: World, n_waypoints: int, model: CameraModel = _MODEL
 def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoints: int,
                  log_period: float, sweeps: bool, world: World,
                  model: CameraModel = _MODEL, time_zone: str = "UTC",
-                 span: DaySpan = DAILY, state_period_s: float = 1.0) -> DayResult:
+                 span: DaySpan = DAILY, state_period_s: float = 1.0,
+                 difficulty: Difficulty | None = None) -> DayResult:
     """Simulate one day in memory.
 
     Parameters
@@ -171,18 +177,23 @@ def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoi
         Which hours are simulated (:mod:`simulate.schedule`); the daily layout's by default.
     state_period_s : float
         Seconds between robot-state samples while the robot stands still.
+    difficulty : Difficulty, optional
+        Which sources of difficulty to simulate (default: all).
 
     Returns
     -------
     DayResult
     """
+    difficulty = difficulty or Difficulty()
     midnight_ns = local_midnight_ns(date, time_zone)
     rng = rng_for(seed, date, _STREAM_PEOPLE)
     weights = routine_weights(label_visibility(world, n_waypoints, model))
     plans: list[Plan] = []
+    brng = rng_for(seed, date, _STREAM_BEHAVIOUR)
     for i, t in enumerate(arrival_times(people, rng, *span.arrivals_s)):
-        plans.extend(plan_visit(i, float(t), rng, world, weights))
+        plans.extend(plan_visit(i, float(t), rng, world, weights, difficulty, brng))
     occluders = world.box_arrays(OCCLUDER_KINDS)
+    key_boxes = world.box_arrays(("key",))
     # Robots have their own random streams: planning them first changes none of the draws.
     rdays = [plan_robot_day(f"robot_{r + 1}", r, world, n_waypoints,
                             rng_for(seed, date, _STREAM_ROBOT, r), end_s=span.robot_end_s,
@@ -209,9 +220,10 @@ def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoi
         for k, s in enumerate(rday.sessions):
             span = (int(np.ceil(s.t0 / log_period)), int(np.ceil(s.t1 / log_period)))
             tracks += sense_session(frames, s.camera, span, model, occluders, log_period, k,
-                                    srng, len(tracks))
+                                    srng, len(tracks), difficulty, key_boxes)
         tracks.sort(key=lambda tr: (int(tr.frame[0]), tr.uuid))
-        anns = annotate(plans, tracks, midnight_ns, log_period)
+        anns = annotate(plans, tracks, midnight_ns, log_period, difficulty,
+                        rng_for(seed, date, _STREAM_ANNOTATOR, r))
         clouds = []
         if sweeps:
             wrng = rng_for(seed, date, _STREAM_SWEEP, r)
@@ -240,14 +252,21 @@ def _night_visitor(rday: RobotDay, midnight_s: float, world: World, model: Camer
                             facing + float(rng.normal(0.0, 0.4)), rng, world)
 
 
-def annotate(plans: list[Plan], tracks: list[Track], midnight_ns: int, log_period: float
+def annotate(plans: list[Plan], tracks: list[Track], midnight_ns: int, log_period: float,
+             difficulty: Difficulty | None = None, rng: np.random.Generator | None = None
              ) -> list[Annotation]:
     """Label the clips an annotator watching the recordings would label.
 
     A labelled episode is annotated in the track of that person that covers most of it, when
-    that track holds at least half of the episode's frames (an activity seen only in passing
-    goes unlabelled, as in the paper's data).
+    that track holds at least half of the episode's frames (a quarter with ``partial_views``:
+    an activity seen only in passing goes unlabelled, as in the paper's data). With
+    ``boundary_noise`` each boundary is off by a normal error (``rng``), as a volunteer marks it.
     """
+    difficulty = difficulty or Difficulty()
+    share = knobs.ANNOTATED_SHARE[difficulty.partial_views]
+    noise = (knobs.BOUNDARY_SIGMA_S / log_period, knobs.BOUNDARY_MAX_S / log_period) \
+        if difficulty.boundary_noise else None
+    rng = rng or np.random.default_rng(0)
     by_person: dict[int, list[Track]] = {}
     for tr in tracks:
         by_person.setdefault(tr.person_id, []).append(tr)
@@ -257,7 +276,7 @@ def annotate(plans: list[Plan], tracks: list[Track], midnight_ns: int, log_perio
             if ep.label is None or plan.person_id not in by_person:
                 continue
             ann = _annotate_episode(ep, plan.person_id, by_person[plan.person_id], midnight_ns,
-                                    log_period)
+                                    log_period, share, noise, rng)
             if ann is not None:
                 out.append(ann)
     out.sort(key=lambda a: (a.start_ns, a.uuid))
@@ -265,7 +284,8 @@ def annotate(plans: list[Plan], tracks: list[Track], midnight_ns: int, log_perio
 
 
 def _annotate_episode(ep: Episode, person_id: int, tracks: list[Track], midnight_ns: int,
-                      log_period: float) -> Annotation | None:
+                      log_period: float, share: float, noise: tuple[float, float] | None,
+                      rng: np.random.Generator) -> Annotation | None:
     f0, f1 = int(np.ceil(ep.t0 / log_period)), int(np.floor(ep.t1 / log_period))
     needed = max(f1 - f0 + 1, 1)
     best, best_idx = None, np.array([], dtype=int)
@@ -273,9 +293,14 @@ def _annotate_episode(ep: Episode, person_id: int, tracks: list[Track], midnight
         idx = np.flatnonzero((tr.frame >= f0) & (tr.frame <= f1))
         if len(idx) > len(best_idx):
             best, best_idx = tr, idx
-    if best is None or len(best_idx) < max(2, needed / 2):
+    if best is None or len(best_idx) < max(2, needed * share):
         return None
     a, b = int(best_idx[0]), int(best_idx[-1])
+    if noise is not None:
+        sigma, most = noise
+        da, db = np.round(np.clip(rng.normal(0.0, sigma, 2), -most, most)).astype(int)
+        a = min(max(a + int(da), 0), len(best.frame) - 2)
+        b = max(min(b + int(db), len(best.frame) - 1), a + 1)
     stamp = midnight_ns + np.round(best.frame[[a, b]] * log_period * 1e9).astype(np.int64)
     return Annotation(best.uuid, ep.label or "", int(stamp[0]), int(stamp[1]), a, b, person_id,
                       ep.target)

@@ -10,7 +10,11 @@ An OpenNI-like tracker on an Xtion-like camera (:class:`simulate.geometry.Camera
   random now and then; a person seen again gets a new uuid;
 - positions get depth-dependent noise that is correlated in time (the tracker smooths), rare
   outliers, and left/right swaps while a person faces away (the tracker assumes a frontal
-  person).
+  person);
+- hands touching objects snap onto them, large objects merge into the body, joints at the image
+  edge freeze (:mod:`simulate.tracker_faults`).
+
+Each failure is one source of :class:`simulate.difficulty.Difficulty` and can be turned off.
 
 Only frames the logger keeps are simulated (every ``log_every``-th frame of the 30 Hz camera).
 """
@@ -22,7 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import lfilter
 
+from simulate import difficulty as knobs
+from simulate import tracker_faults
 from simulate.body import J
+from simulate.difficulty import Difficulty
 from simulate.geometry import CameraModel, CameraPose, segment_hits_boxes
 
 
@@ -162,6 +169,8 @@ def sense_session(
     session: int,
     rng: np.random.Generator,
     next_user_id: int,
+    difficulty: Difficulty | None = None,
+    key_boxes: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> list[Track]:
     """The tracks of one observation session.
 
@@ -183,11 +192,17 @@ def sense_session(
     rng : numpy Generator
     next_user_id : int
         The tracker's next user number.
+    difficulty : Difficulty, optional
+        The tracker's failures to simulate (default: all).
+    key_boxes : tuple of ndarray of shape (k, 3), optional
+        Corners of the key objects' boxes, for hand snapping and object merging.
 
     Returns
     -------
     list of Track
     """
+    difficulty = difficulty or Difficulty()
+    faults = _Faults(difficulty, key_boxes, log_period)
     f0, f1 = frames
     present = [p for p in people if p.frame[0] < f1 and p.frame[-1] >= f0]
     if not present:
@@ -214,12 +229,13 @@ def sense_session(
         others = [grid[k, fr - lo_f] for k in range(len(present)) if k != i]
         seen &= ~_person_occlusion(origin, joints, others)
         selfocc = _self_occlusion(origin, joints)
-        detectable = seen[:, J["torso"]] & (seen.sum(axis=1) >= 8)
+        needed = knobs.TRACKED_JOINTS[difficulty.partial_views]
+        detectable = seen[:, J["torso"]] & (seen.sum(axis=1) >= needed)
         heading = p.heading[sel]
         for a, b in _track_spans(detectable, log_period, rng):
             tracks.append(_report(p.person_id, session, fr[a:b], joints[a:b], cam[a:b],
                                   seen[a:b], selfocc[a:b], heading[a:b], camera, model, rng,
-                                  next_user_id + len(tracks)))
+                                  next_user_id + len(tracks), faults))
     return tracks
 
 
@@ -250,11 +266,22 @@ def _track_spans(detectable: np.ndarray, log_period: float, rng: np.random.Gener
     return spans
 
 
+@dataclass(frozen=True)
+class _Faults:
+    difficulty: Difficulty
+    key_boxes: tuple[np.ndarray, np.ndarray] | None
+    log_period: float
+
+
 def _report(person_id: int, session: int, frame: np.ndarray, joints: np.ndarray, cam: np.ndarray,
             seen: np.ndarray, selfocc: np.ndarray, heading: np.ndarray, camera: CameraPose,
-            model: CameraModel, rng: np.random.Generator, user_id: int) -> Track:
-    """Noise, outliers, swaps and confidences for one track."""
+            model: CameraModel, rng: np.random.Generator, user_id: int, faults: _Faults
+            ) -> Track:
+    """Noise, outliers, swaps, the tracker's failures and confidences for one track."""
     n = len(frame)
+    on = faults.difficulty
+    # The track's own generator for its failures, so turning one off leaves the others' draws.
+    fault_rng = np.random.default_rng(rng.integers(2**63))
     conf = np.where(seen, 1.0, 0.0).astype(np.float32)
     arm_conf = conf[:, _HANDS_ARMS]
     arm_conf[selfocc & seen[:, _HANDS_ARMS]] = 0.5
@@ -266,15 +293,27 @@ def _report(person_id: int, session: int, frame: np.ndarray, joints: np.ndarray,
     noise = _ar1_noise(rng, (n, 15, 3), 0.6)
     noise *= np.stack([sig_lat, sig_lat, sig_depth], -1)
     noise *= np.where(conf < 1.0, 4.0, 1.0)[..., None]  # guesses are poor
-    out = cam + noise
     outlier = rng.random((n, 15)) < OUTLIER_RATE
-    out[outlier] += rng.normal(0.0, 0.3, (int(outlier.sum()), 3))
+    jumps = rng.normal(0.0, 0.3, (int(outlier.sum()), 3))
+    out = cam.copy()
+    if faults.key_boxes is not None and on.hand_snap:
+        out = tracker_faults.snap_hands(out, joints, camera, faults.key_boxes,
+                                        faults.log_period, fault_rng)
+    if faults.key_boxes is not None and on.object_merge:
+        out = tracker_faults.merge_objects(out, joints, camera, faults.key_boxes, fault_rng)
+    if on.jitter:
+        out += noise
+        out[outlier] += jumps
+    if on.edge_loss:
+        lost = tracker_faults.edge_lost(cam, model)
+        out = tracker_faults.freeze_lost(out, lost)
+        conf[lost] = 0.0
     truth = joints.copy()
     # Facing away: the direction faced points away from the camera.
     to_cam = np.arctan2(camera.y - joints[:, J["torso"], 1], camera.x - joints[:, J["torso"], 0])
     away = np.cos(heading - to_cam) < -0.35
     for a, b in _runs(away):
-        if rng.random() < SWAP_PROB:
+        if rng.random() < SWAP_PROB and on.left_right_swap:
             out[a:b] = out[a:b][:, _SWAP]
             conf[a:b] = conf[a:b][:, _SWAP]
             truth[a:b] = truth[a:b][:, _SWAP]

@@ -13,10 +13,11 @@ from scipy.optimize import linear_sum_assignment
 from scipy.special import psi
 from sklearn.decomposition import LatentDirichletAllocation
 
-from models import vb, vb_layout
+from models import vb
 from models.errors import BadCorpusError, ModelError, NotFittedError
 from models.vb import OnlineLDA, VBParams, VBParamsError, perplexity_of
-from models.vb_state import STATE_FORMAT, BadStateError
+from models.vb import layout as vb_layout
+from models.vb.state import STATE_FORMAT, BadStateError
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -243,7 +244,9 @@ def test_add_and_prune_keep_stable_topic_ids(
     np.testing.assert_array_equal(model.topic_ids_, np.arange(K))
     added = model.add_topics(2)
     np.testing.assert_array_equal(added, [K, K + 1])
-    np.testing.assert_allclose(model.lambda_[K:], model.params.eta, rtol=0.1)
+    # η plus new_topic_mass of a seeded topic's 500 tokens, spread over the V codewords.
+    level = model.params.eta + model.params.new_topic_mass * 500 / V
+    np.testing.assert_allclose(model.lambda_[K:], level, rtol=0.05)
     model.partial_fit(train[:200], VOCAB)
     share = model.usage_ / model.usage_.sum()
     assert share[K:].max() < 0.05 < share[:K].min()  # the prior topics got (nearly) nothing
@@ -296,7 +299,9 @@ def test_save_and_load_give_the_same_next_update(
     assert model.n_updates_ == reloaded.n_updates_ and model.n_docs_seen_ == reloaded.n_docs_seen_
 
     with np.load(path, allow_pickle=False) as archive:  # plain: numpy alone reads it
-        assert set(archive.files) == {"meta", "lambda", "vocabulary", "topic_ids", "usage"}
+        assert set(archive.files) == {"meta", "lambda", "vocabulary", "topic_ids", "usage",
+                                      "pending_ids", "pending_doc_freq", "pending_tokens",
+                                      "pending_statistics"}
         assert archive["vocabulary"].dtype == np.int64
         assert STATE_FORMAT in str(archive["meta"])
 

@@ -1,4 +1,4 @@
-"""Tests of the online VB E-step (`models.vb_estep`, `models.vb_layout`): per-document stopping
+"""Tests of the online VB E-step (`models.vb.estep`, `models.vb.layout`): per-document stopping
 as scikit-learn's loop, sufficient statistics against a dense reference, results independent of
 how documents are grouped into working sets, empty documents."""
 
@@ -10,10 +10,10 @@ import scipy.sparse as sp
 import torch
 from scipy.special import psi
 
-from models import vb_layout
 from models.vb import OnlineLDA, VBParams
-from models.vb_estep import fit_gamma
-from models.vb_math import active_columns, shifted_exp
+from models.vb import layout as vb_layout
+from models.vb.estep import fit_gamma
+from models.vb.numerics import active_columns, shifted_exp
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 

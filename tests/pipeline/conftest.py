@@ -49,9 +49,9 @@ def night_bytes(wh: Warehouse, date: str, tables: Sequence[str] = NIGHT_TABLES,
 
 @pytest.fixture(scope="session")
 def logs(tmp_path_factory) -> Path:
-    """Three small simulated days (25 people a day, no sweeps), read-only."""
+    """Three small simulated days (30 people a day, no sweeps), read-only."""
     out = tmp_path_factory.mktemp("nightly") / "logs"
-    simulate(SimulationParams(out=out, days=3, start_date=START, seed=11, people_per_day=25,
+    simulate(SimulationParams(out=out, days=3, start_date=START, seed=11, people_per_day=30,
                               sweeps=False))
     return out
 

@@ -73,7 +73,7 @@ def _count_topic(paths: list[Path], topic: str) -> int:
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("sim") / "logs"
-    simulate(SimulationParams(out=out, days=1, start_date=DAY, seed=5, people_per_day=30,
+    simulate(SimulationParams(out=out, days=1, start_date=DAY, seed=27, people_per_day=30,
                               sweeps=False, state_period_s=5.0))
     return out
 

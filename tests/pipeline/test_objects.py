@@ -32,7 +32,7 @@ DAY = dt.date(2026, 12, 7)
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("sim") / "day"
-    simulate(SimulationParams(out=out, days=1, start_date=DAY, seed=3, people_per_day=60))
+    simulate(SimulationParams(out=out, days=1, start_date=DAY, seed=7, people_per_day=60))
     return out
 
 

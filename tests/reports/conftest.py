@@ -35,10 +35,10 @@ def awh(*args: str, warehouse: Path, check: bool = True) -> subprocess.Completed
 
 @pytest.fixture(scope="session")
 def two_nights(tmp_path_factory) -> Warehouse:
-    """Two nights of 20 visitors each, nightly runs done, no experiments run."""
+    """Two nights of 40 visitors each, nightly runs done, no experiments run."""
     base = tmp_path_factory.mktemp("reports")
     logs, root, config = base / "logs", base / "wh", base / "awh.toml"
-    simulate(SimulationParams(out=logs, days=2, start_date=START, seed=3, people_per_day=20,
+    simulate(SimulationParams(out=logs, days=2, start_date=START, seed=3, people_per_day=40,
                               sweeps=False))
     config.write_text(CONFIG)
     run_awh("init", "--config", str(config), warehouse=root, check=True)

@@ -1,16 +1,16 @@
-"""The experiments report over real runs of Experiments 1, 2A, 2B and 3 (on a copy of the
-two-night warehouse, so the other tests still see no experiment run)."""
+"""The experiments report over real runs of Experiments 1 (under two model seeds), 2A, 2B and 3
+(on a copy of the two-night warehouse, so the other tests still see no experiment run)."""
 
 from __future__ import annotations
 
 import re
 import shutil
+import statistics
 
 import pytest
 
 from pipeline.config import load_config
-from pipeline.experiment3 import PAPER as PAPER_TABLE3
-from pipeline.experiments import PAPER_EXP2A, PAPER_TABLE1
+from pipeline.experiments.paper import PAPER_EXP2A, PAPER_TABLE1, PAPER_TABLE3
 from pipeline.reporting import write_experiments_report
 from reports.index import experiments_path
 from warehouse.catalog import query
@@ -23,7 +23,8 @@ from .conftest import awh
 def with_experiments(two_nights, tmp_path_factory) -> Warehouse:
     root = tmp_path_factory.mktemp("experiments") / "wh"
     shutil.copytree(two_nights.root, root, ignore=shutil.ignore_patterns("reports"))
-    for name in ("exp1", "exp2a", "exp2b", "exp3"):
+    awh("experiment", "exp1", "--seeds", "0,1", warehouse=root)
+    for name in ("exp2a", "exp2b", "exp3"):
         awh("experiment", name, warehouse=root)
     awh("report", "experiments", warehouse=root)
     return Warehouse(root)
@@ -38,11 +39,18 @@ def _section(text: str, anchor: str) -> str:
 def test_experiments_are_shown_beside_the_paper(with_experiments) -> None:
     text = experiments_path(with_experiments).read_text()
     table1 = _section(text, "table1")
-    v_lda = query(with_experiments, """
-        SELECT e.value FROM evaluations e JOIN model_runs r USING (run_id)
-        WHERE r.experiment = 'exp1' AND e.metric = 'v_measure' AND e.run_id LIKE 'exp1:lda:%'
-        """)["value"][0].as_py()
-    assert f'<td class="num">{v_lda:.2f}</td>' in table1
+    per_seed = query(with_experiments, """
+        SELECT e.run_id, e.metric, e.value FROM evaluations e JOIN model_runs r USING (run_id)
+        WHERE r.experiment = 'exp1' AND e.run_id LIKE 'exp1:lda:%'
+          AND e.metric IN ('v_measure', 'perplexity') ORDER BY e.run_id""").to_pylist()
+    # One LDA run per seed; the table shows their mean ± sample sd.
+    assert {r["run_id"].rsplit(":", 1)[1] for r in per_seed} == {"seed0", "seed1"}
+    for metric, digits in (("v_measure", 2), ("perplexity", 1)):
+        values = [r["value"] for r in per_seed if r["metric"] == metric]
+        cell = (f"{statistics.mean(values):.{digits}f} ± "
+                f"{statistics.stdev(values):.{digits}f}")
+        assert f'<td class="num">{cell}</td>' in table1, metric
+    assert "Over 2 model seeds" in table1 and "Held-out perplexity" in table1
     manual = PAPER_TABLE1["v_measure"]["lda"][1]
     assert f'<td class="num paper">{manual:.2f}</td>' in table1
     exp2a = _section(text, "exp2a")
@@ -59,6 +67,13 @@ def test_experiments_are_shown_beside_the_paper(with_experiments) -> None:
     table3 = _section(text, "table3")
     assert "incremental VB" in table3 and "standard LDA" in table3
     assert f'<td class="num paper">{PAPER_TABLE3["vb"]:.2f}</td>' in table3
+    # Held-out perplexity of standard LDA and incremental VB, each once (one seed).
+    perplexity = query(with_experiments, """
+        SELECT e.run_id, e.value FROM evaluations e JOIN model_runs r USING (run_id)
+        WHERE r.experiment = 'exp3' AND e.metric = 'perplexity' ORDER BY e.run_id""")
+    assert sorted(r.split(":")[1] for r in perplexity["run_id"].to_pylist()) == ["lda", "vb"]
+    for value in perplexity["value"].to_pylist():
+        assert f'<td class="num">{value:.1f}</td>' in table3
     assert "not run yet: <code>awh experiment exp1</code>" not in text
 
 

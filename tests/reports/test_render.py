@@ -56,7 +56,9 @@ def test_the_daily_report_renders_with_its_figures(pages, tmp_path) -> None:
     pixels = _screenshot(pages["daily"], tmp_path)
     assert pixels.shape[:2] == (HEIGHT, WIDTH)
     colours = np.unique(pixels.reshape(-1, 3), axis=0)
-    assert len(colours) > 2000, "the page looks blank: too few colours"
+    # A blank page has a handful of colours, antialiased text about 1,500; whether the figures
+    # are drawn is the palette's check below.
+    assert len(colours) > 500, "the page looks blank: too few colours"
     # The figures are drawn: the bars of the first two activities (the palette's blue, also
     # the page's accent colour, and its orange, which only figures use).
     assert _near(pixels, figures.PALETTE[0]) > 10000

@@ -405,10 +405,9 @@ def test_frames_are_the_logged_joints_in_the_map(london: tuple) -> None:
                                         ).iter_decoded_messages(topics=[TF_STATIC]):
             static.append((m.log_time, msg))
     checked = 0
-    for file in files:
-        if not file.skeletons:
-            continue
-        uuid, stamp, _ = file.skeletons[len(file.skeletons) // 2]
+    picks = [(file, file.skeletons[k * len(file.skeletons) // 4]) for file in files
+             for k in (1, 2, 3) if file.skeletons]
+    for file, (uuid, stamp, _) in picks:
         tf, skel = [], None
         with file.path.open("rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])

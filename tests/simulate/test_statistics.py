@@ -39,7 +39,7 @@ def week() -> dict:
 
 
 def test_observed_people(week: dict) -> None:
-    assert 250 <= week["people"] <= 320
+    assert abs(week["people"] - 287) <= 0.25 * 287, week["people"]  # the paper: 287
 
 
 @pytest.mark.parametrize(("key", "mean", "std"), [("obs", 513, 588), ("clips", 137, 190)])

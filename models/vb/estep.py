@@ -1,7 +1,7 @@
 """The E-step of online VB LDA (Hoffman, Blei & Bach 2010, Algorithm 2): γ and φ of documents.
 
 `models.vb.OnlineLDA` calls `fit_gamma`, and `perplexity_of` scores any λ with it; notation and
-numerics are explained in `models.vb`, the layout of documents in `models.vb_layout`.
+numerics are explained in `models.vb`, the layout of documents in `models.vb.layout`.
 
 Per document d and iteration, with θ_d = exp(E[log θ_d]) and β_w = exp(E[log β_w]) (K-vectors):
 
@@ -23,14 +23,20 @@ import numpy as np
 import scipy.sparse as sp
 import torch
 
-from models.vb_layout import (
+from models.vb.layout import (
     WORKING_BYTES,
     TokenBlock,
     WorkingSet,
     slot_table,
     token_blocks,
 )
-from models.vb_math import DTYPE, _coo_tensors, dirichlet_expectation, document_bound, shifted_exp
+from models.vb.numerics import (
+    DTYPE,
+    _coo_tensors,
+    dirichlet_expectation,
+    document_bound,
+    shifted_exp,
+)
 
 # The floor of log θ_dk (shifted as in `e_step`) in each E-step dtype: far above the dtype's
 # smallest normal number (e^-708, e^-87), so that n_dw / normaliser stays finite, and far below

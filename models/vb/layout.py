@@ -1,6 +1,6 @@
 """How the E-step of online VB LDA lays out documents: token blocks and the working set.
 
-`models.vb_estep` iterates the documents of a `TokenBlock` a `WorkingSet` at a time. Why this
+`models.vb.estep` iterates the documents of a `TokenBlock` a `WorkingSet` at a time. Why this
 layout (times from a 2-core x86 CPU, one thread, K = 20 topics, ~110 codewords per document):
 
 - A document is a padded row of its distinct codewords (its slots). Its E-step needs
@@ -27,7 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 import torch
 
-from models.vb_math import shifted_exp
+from models.vb.numerics import shifted_exp
 
 # Padded (docs x slots x topics) elements per block. A block's layout holds docs x slots codeword
 # indices and counts (exp(E log β) is gathered for a working set at a time); on CPU a

@@ -3,21 +3,30 @@
 A state is a plain dict (see `OnlineLDA.state_dict`)::
 
     {
-        "format": "awh.models.vb/1",
+        "format": "awh.models.vb/2",
         "params": {...},              # VBParams as a dict of plain values
         "lambda": ndarray (n_topics, n_codewords) float64,   # λ, topic-word variational Dirichlet
         "vocabulary": ndarray (n_codewords,) int64,          # codeword id of each λ column
         "topic_ids": ndarray (n_topics,) int64,              # stable id of each λ row
         "usage": ndarray (n_topics,) float64,                # expected tokens since the last prune
+        # The codewords the low-pass filter holds back (`models.vb.low_pass`), sorted by id:
+        "pending_ids": ndarray (n_pending,) int64,
+        "pending_doc_freq": ndarray (n_pending,) int64,      # documents seen in so far
+        "pending_tokens": ndarray (n_pending,) float64,      # tokens so far
+        "pending_statistics": ndarray (n_topics, n_pending) float64,  # held-back Σ_d n_dw φ_dwk
         "n_updates": int,             # t, the mini-batch updates done so far
         "n_docs_seen": int,           # documents the model has learned from (seed included)
         "next_topic_id": int,         # the id the next added topic gets (ids are never reused)
         "rng_state": {...},           # numpy PCG64 bit-generator state (plain ints)
     }
 
-On disk it is one uncompressed ``.npz`` file holding the four arrays under their names and
+On disk it is one uncompressed ``.npz`` file holding the arrays under their names and
 everything else as a JSON string under ``meta``. It loads with ``numpy.load(allow_pickle=False)``
-and needs neither torch nor this package to read.
+and needs neither torch nor this package to read. A state of the first format,
+``awh.models.vb/1`` (written before the low-pass filter), has no pending arrays and reads as one
+that holds nothing back; its params lack ``min_documents``, which then takes its default, 1 (no
+filter), so that an older warehouse goes on as it was built. Likewise, params that lack
+``new_topic_mass`` (saved before it) read as 0, topics added at the prior.
 """
 
 from __future__ import annotations
@@ -31,10 +40,15 @@ import numpy as np
 
 from models.errors import ModelError
 
-STATE_FORMAT = "awh.models.vb/1"
+STATE_FORMAT = "awh.models.vb/2"
+_FORMAT_1 = "awh.models.vb/1"
 ARRAY_KEYS = ("lambda", "vocabulary", "topic_ids", "usage")
+"""The arrays of every format (what ``awh check --quick`` looks for)."""
+PENDING_KEYS = ("pending_ids", "pending_doc_freq", "pending_tokens", "pending_statistics")
+"""The arrays format 2 adds."""
 _ARRAY_DTYPES = {"lambda": np.float64, "vocabulary": np.int64, "topic_ids": np.int64,
-                 "usage": np.float64}
+                 "usage": np.float64, "pending_ids": np.int64, "pending_doc_freq": np.int64,
+                 "pending_tokens": np.float64, "pending_statistics": np.float64}
 
 
 class BadStateError(ModelError):
@@ -58,9 +72,9 @@ def write_state(state: dict[str, Any], target: str | os.PathLike[str] | IO[bytes
         Where to write. A path is written as given (numpy adds no suffix to a path that already
         ends in ``.npz``).
     """
-    meta = {key: value for key, value in state.items() if key not in ARRAY_KEYS}
-    arrays = {key: np.ascontiguousarray(state[key], dtype=_ARRAY_DTYPES[key])
-              for key in ARRAY_KEYS}
+    meta = {key: value for key, value in state.items() if key not in _ARRAY_DTYPES}
+    arrays = {key: np.ascontiguousarray(state[key], dtype=dtype)
+              for key, dtype in _ARRAY_DTYPES.items()}
     np.savez(target, meta=np.array(json.dumps(meta)), **arrays)
 
 
@@ -83,20 +97,44 @@ def read_state(source: str | os.PathLike[str] | IO[bytes]) -> dict[str, Any]:
             if missing:
                 raise BadStateError(source, f"missing {missing!r}")
             meta = json.loads(str(archive["meta"]))
-            arrays = {key: archive[key] for key in ARRAY_KEYS}
+            keys = _ARRAY_DTYPES if meta.get("format") == STATE_FORMAT else ARRAY_KEYS
+            missing = [key for key in keys if key not in archive.files]
+            if missing:
+                raise BadStateError(source, f"missing {missing!r}")
+            arrays = {key: archive[key] for key in keys}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
         # BadZipFile: a member cut short or changed (its CRC-32 no longer matches).
         raise BadStateError(source, f"not a readable .npz file ({err})") from err
-    if meta.get("format") != STATE_FORMAT:
+    if meta.get("format") not in (STATE_FORMAT, _FORMAT_1):
         raise BadStateError(source, f"format {meta.get('format')!r}, expected {STATE_FORMAT!r}")
+    if meta["format"] == _FORMAT_1:  # nothing held back (see the module docstring)
+        n_topics = arrays["lambda"].shape[0] if arrays["lambda"].ndim == 2 else 0
+        arrays |= {"pending_ids": np.zeros(0, np.int64), "pending_doc_freq": np.zeros(0, np.int64),
+                   "pending_tokens": np.zeros(0), "pending_statistics": np.zeros((n_topics, 0))}
+        meta["format"] = STATE_FORMAT
     state = dict(meta)
     for key, value in arrays.items():
         if value.dtype != _ARRAY_DTYPES[key]:
             raise BadStateError(source, f"{key!r} has dtype {value.dtype}, expected "
                                         f"{np.dtype(_ARRAY_DTYPES[key])}")
         state[key] = value
-    n_topics, n_codewords = state["lambda"].shape if state["lambda"].ndim == 2 else (-1, -1)
-    if (state["vocabulary"].shape != (n_codewords,) or state["topic_ids"].shape != (n_topics,)
-            or state["usage"].shape != (n_topics,)):
-        raise BadStateError(source, "lambda, vocabulary, topic_ids and usage disagree in shape")
+    problem = shape_problem(state)
+    if problem:
+        raise BadStateError(source, problem)
     return state
+
+
+def shape_problem(state: dict[str, Any]) -> str | None:
+    """What is inconsistent in a state's array shapes, None if nothing."""
+    lam = np.asarray(state["lambda"])
+    n_topics, n_codewords = lam.shape if lam.ndim == 2 else (-1, -1)
+    if (np.shape(state["vocabulary"]) != (n_codewords,)
+            or np.shape(state["topic_ids"]) != (n_topics,)
+            or np.shape(state["usage"]) != (n_topics,)):
+        return "lambda, vocabulary, topic_ids and usage disagree in shape"
+    n_pending = np.shape(state["pending_ids"])
+    if (len(n_pending) != 1 or np.shape(state["pending_doc_freq"]) != n_pending
+            or np.shape(state["pending_tokens"]) != n_pending
+            or np.shape(state["pending_statistics"]) != (n_topics, *n_pending)):
+        return "the pending codewords' arrays disagree in shape with each other or with lambda"
+    return None

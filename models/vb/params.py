@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from models.errors import ModelError
-from models.vb_math import DEVICES, E_STEP_DTYPES
+from models.vb.numerics import DEVICES, E_STEP_DTYPES
 
 
 class VBParamsError(ModelError, ValueError):
@@ -27,7 +27,7 @@ class VBParamsError(ModelError, ValueError):
 
 @dataclass(frozen=True)
 class VBParams:
-    """Hyperparameters of online VB LDA (the paper's seed priors as defaults).
+    """Hyperparameters of online VB LDA (the paper's seed priors as α and η by default).
 
     Parameters
     ----------
@@ -51,6 +51,14 @@ class VBParams:
         assignments since the last prune is under this.
     topics_added_per_night : int
         Topics `OnlineLDA.nightly_update` adds before learning a night (>= 0).
+    new_topic_mass : float
+        A topic added by `OnlineLDA.add_topics` starts with this share of the current topics'
+        mean mass (expected tokens, Σ_w (λ_kw - η)) spread evenly over the codebook, on top of
+        η (>= 0; 0: at the prior alone, as the paper). Why: see `OnlineLDA.add_topics`.
+    min_documents : int
+        f of the online low-pass filter (`models.vb.low_pass`): a codeword enters the vocabulary
+        once it has been seen in at least this many documents over every call so far, and is
+        held back until then (>= 1; 1, the default: every codeword with a token enters).
     n_topics : int
         Topic count of a model that is not seeded from Gibbs counts (the paper: the number of key
         objects). A seeded model takes its count from the seed.
@@ -76,6 +84,8 @@ class VBParams:
     max_e_steps: int = 100
     prune_threshold: float = 0.01
     topics_added_per_night: int = 1
+    new_topic_mass: float = 0.1
+    min_documents: int = 1
     n_topics: int = 12
     total_docs: int | None = None
     seed: int = 0
@@ -93,10 +103,13 @@ class VBParams:
         if not (isinstance(self.tau0, int | float) and math.isfinite(self.tau0)
                 and self.tau0 >= 0):
             raise VBParamsError("tau0", self.tau0, "a finite number >= 0")
+        if not (isinstance(self.new_topic_mass, int | float) and math.isfinite(self.new_topic_mass)
+                and self.new_topic_mass >= 0):
+            raise VBParamsError("new_topic_mass", self.new_topic_mass, "a finite number >= 0")
         if not (isinstance(self.prune_threshold, int | float) and 0 <= self.prune_threshold < 1):
             raise VBParamsError("prune_threshold", self.prune_threshold, "in [0, 1)")
         for name, low in (("batch_size", 1), ("max_e_steps", 1), ("n_topics", 1),
-                          ("topics_added_per_night", 0), ("seed", 0)):
+                          ("topics_added_per_night", 0), ("min_documents", 1), ("seed", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise VBParamsError(name, value, f"an integer >= {low}")
@@ -113,9 +126,12 @@ class VBParams:
 
 @dataclass(frozen=True)
 class NightSummary:
-    """What `OnlineLDA.nightly_update` did: topic ids added and removed, documents learned."""
+    """What `OnlineLDA.nightly_update` did: topic ids added and removed, documents learned,
+    codewords that entered the vocabulary, and codewords the low-pass filter holds back after
+    the night."""
 
     added: np.ndarray
     removed: np.ndarray
     n_docs: int
     n_new_codewords: int
+    n_pending: int = 0

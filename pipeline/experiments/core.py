@@ -1,20 +1,23 @@
-"""What the experiments share: their errors, corpora, the methods, and the rows a run writes.
+"""What the experiments share: their errors, corpora, seeds, and the methods they fit.
 
-:mod:`pipeline.experiments` says where runs are stored and why; this module builds the rows.
-What each method writes: ``model_runs`` always; ``topic_words`` for LSA (concept weights) and
-LDA (φ), the top codewords of each topic by absolute weight; ``document_topics`` for LSA (U's
-weights), LDA (θ), the first k-means run and the SVM's cross-validated predictions (proportion
-1 on the cluster, or on the label's index among the sorted labels); the random baseline writes
-no rows there. ``evaluations`` gets the cluster metrics of every run and ``accuracy`` for the
-SVM.
+:mod:`pipeline.experiments` says where runs are stored and why; :mod:`.records` builds the rows.
+
+Seeds (a decision): every stochastic method (random assignment, k-means, collapsed Gibbs LDA,
+online VB, the SVM's cross-validation split) is fitted once per *model seed* on the same corpus;
+by default the configured seed alone, ``--seeds 0,1,2`` for several. LSA is deterministic (the
+truncated SVD, with ARPACK's start seeded) and is fitted once, with the first seed. The random
+and k-means baselines average 10 runs each; under model seed s their runs are seeded
+10 s ... 10 s + 9, so the runs of two model seeds never share a random stream (seed 0, the
+default, is today's 0 ... 9).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import hashlib
-import json
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,20 +30,20 @@ from models.corpus import Corpus, build_corpus
 from models.evaluation import ClusterScores, dominant_topics, score_assignment, score_topics
 from pipeline.config import Config
 from pipeline.errors import PipelineError
-from pipeline.workspace import StageRun
 from warehouse.lake import Warehouse
-from warehouse.ledger import code_version, fingerprint
 from warehouse.tables import TABLES
 
 log = logging.getLogger(__name__)
 
-TOP_WORDS = 200
-"""Codewords kept per topic in ``topic_words``."""
-
 METHODS = ("random", "kmeans", "lsa", "lda", "svm")
-MODEL_KIND = {"random": "random", "kmeans": "kmeans", "lsa": "lsa", "lda": "lda_gibbs",
-              "svm": "svm", "vb": "vb"}
-GOLD = ("model_runs", "topic_words", "document_topics", "evaluations")
+DETERMINISTIC = frozenset({"lsa"})
+"""Methods fitted once whatever the seeds (see the module docstring)."""
+BASELINE_RUNS = 10
+"""Runs the random and k-means baselines average (the paper's "mean of 10 runs")."""
+MAX_SEED = 10**8
+"""Model seeds lie in [0, MAX_SEED): 10 s + 9 must stay a 32-bit seed for scikit-learn."""
+
+
 class ExperimentError(PipelineError):
     """An experiment that cannot run on what the warehouse holds."""
 
@@ -58,6 +61,23 @@ class TooFewForTopicsError(ExperimentError):
         super().__init__(
             f"{what}: {n_documents} documents, fewer than the {n_topics} topics (one per "
             "annotated label); transform more days before running the experiment")
+
+
+class BadSeedsError(ExperimentError):
+    def __init__(self, seeds: Sequence[int]) -> None:
+        self.seeds = tuple(seeds)
+        super().__init__(
+            f"seeds {list(self.seeds)!r}: give distinct integers in [0, {MAX_SEED:,}), e.g. "
+            "`--seeds 0,1,2`")
+
+
+def model_seeds(config: Config, seeds: Sequence[int] | None = None) -> tuple[int, ...]:
+    """The model seeds of a run: ``seeds`` as given, or the configured seed alone."""
+    chosen = (config.warehouse.seed,) if not seeds else tuple(int(s) for s in seeds)
+    if len(set(chosen)) != len(chosen) or not all(0 <= s < MAX_SEED for s in chosen):
+        raise BadSeedsError(chosen)
+    return chosen
+
 
 # -- corpora ---------------------------------------------------------------------------------
 
@@ -125,7 +145,13 @@ def check_corpus(what: str, corpus: Corpus, n_topics: int) -> None:
 
 @dataclass(frozen=True)
 class FitSettings:
-    """What every method of an experiment is fitted with (from ``[models]`` and the labels)."""
+    """What every method of an experiment is fitted with (from ``[models]`` and the labels).
+
+    ``seed`` is the model seed of one fit (see the module docstring); ``held_out`` is the share
+    of documents LDA's held-out perplexity is scored on (0: not scored), the split and the
+    document-completion halves seeded by ``split_seed``, the configured seed, so that every
+    model seed is scored on the same held-out documents.
+    """
 
     n_topics: int
     lsa_rank: int | None = None
@@ -135,23 +161,33 @@ class FitSettings:
     threshold: float = 0.3
     seed: int = 0
     n_folds: int = 5
+    held_out: float = 0.0
+    split_seed: int = 0
 
     @classmethod
     def from_config(cls, config: Config, n_topics: int, **overrides: Any) -> FitSettings:
         m = config.models
         values = dict(n_topics=n_topics, lsa_rank=m.lsa_rank or None, alpha=m.alpha,
                       beta=m.beta, iterations=m.gibbs_iterations,
-                      threshold=m.classification_threshold, seed=config.warehouse.seed)
+                      threshold=m.classification_threshold, seed=config.warehouse.seed,
+                      split_seed=config.warehouse.seed)
         return cls(**(values | overrides))
+
+    def with_seed(self, seed: int) -> FitSettings:
+        """The same settings under another model seed."""
+        return dataclasses.replace(self, seed=seed)
 
 
 # eq=False: it holds arrays.
 @dataclass(frozen=True, eq=False)
 class MethodResult:
-    """One method fitted on one corpus.
+    """One method fitted on one corpus under one model seed.
 
     ``topic_word`` is (n_topics, n_codewords) over the corpus's codewords, ``doc_topic``
-    (n_documents, n_topics); either may be None (see the module docstring).
+    (n_documents, n_topics); either may be None (see :mod:`.records`). ``perplexity`` is the
+    held-out perplexity per token (LDA and VB, where scored). ``learned`` holds outcomes that
+    ``model_runs.params`` shows but that are no input of the run (e.g. VB's topics per day),
+    so they stay out of the run id.
     """
 
     method: str
@@ -163,6 +199,20 @@ class MethodResult:
     doc_topic: NDArray[np.float64] | None = None
     scree: dict[str, list[float]] = field(default_factory=dict)
     note: str = ""
+    perplexity: float | None = None
+    learned: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def seed(self) -> int | None:
+        """The model seed it was fitted under, where it has one."""
+        return self.params.get("seed")
+
+
+def fit_seeds(method: str, corpus: Corpus, labels: NDArray | None, settings: FitSettings,
+              seeds: Sequence[int]) -> tuple[MethodResult, ...]:
+    """``method`` fitted once per model seed (once in all for a deterministic method)."""
+    chosen = seeds[:1] if method in DETERMINISTIC else seeds
+    return tuple(fit_method(method, corpus, labels, settings.with_seed(s)) for s in chosen)
 
 
 def fit_method(method: str, corpus: Corpus, labels: NDArray | None,
@@ -173,130 +223,63 @@ def fit_method(method: str, corpus: Corpus, labels: NDArray | None,
     from models.lsa import LSA
 
     X = corpus.matrix
+    seed = settings.seed
     if method == "random":
-        result = random_baseline(labels, n_clusters=settings.n_topics, seed=settings.seed)
-        return MethodResult("random", {"n_clusters": result.n_clusters, "n_runs": 10,
-                                       "seed": settings.seed}, result.n_clusters, result.scores)
+        result = random_baseline(labels, n_clusters=settings.n_topics, n_runs=BASELINE_RUNS,
+                                 seed=seed * BASELINE_RUNS)
+        return MethodResult("random", {"n_clusters": result.n_clusters,
+                                       "n_runs": BASELINE_RUNS, "seed": seed},
+                            result.n_clusters, result.scores)
     if method == "kmeans":
         # The paper's k: "the optimum number found using the eigenvalue decomposition", LSA's.
-        rank = LSA(n_components=settings.lsa_rank, seed=settings.seed).fit(X).rank_
-        km = kmeans_baseline(X, labels, n_clusters=rank, seed=settings.seed)
-        params = {"n_clusters": km.n_clusters, "n_runs": 10, "seed": settings.seed,
+        rank = LSA(n_components=settings.lsa_rank, seed=seed).fit(X).rank_
+        km = kmeans_baseline(X, labels, n_clusters=rank, n_runs=BASELINE_RUNS,
+                             seed=seed * BASELINE_RUNS)
+        params = {"n_clusters": km.n_clusters, "n_runs": BASELINE_RUNS, "seed": seed,
                   "features": "counts", "elbow": "LSA rank"}
         return MethodResult("kmeans", params, km.n_clusters, km.scores,
                             doc_topic=np.eye(km.n_clusters)[km.assignment])
     if method == "lsa":
-        lsa = LSA(n_components=settings.lsa_rank, seed=settings.seed).fit(X)
+        lsa = LSA(n_components=settings.lsa_rank, seed=seed).fit(X)
         scores = (score_assignment(labels, dominant_topics(lsa.doc_topic_, threshold=None))
                   if labels is not None else None)
         scree = {"singular_values": lsa.singular_values_.tolist(),
                  "approximation_error": lsa.approximation_error_.tolist()}
-        params = {"rank": lsa.rank_, "seed": settings.seed,
+        params = {"rank": lsa.rank_, "seed": seed,
                   "elbow": lsa.elbow_.reason if lsa.elbow_ else "fixed"}
         return MethodResult("lsa", params, lsa.rank_, scores, topic_word=lsa.components_,
                             doc_topic=lsa.doc_topic_, scree=scree)
     if method == "lda":
-        lda = GibbsLDA(n_topics=settings.n_topics, alpha=settings.alpha, beta=settings.beta,
-                       iterations=settings.iterations, seed=settings.seed).fit(X)
+        def sampler() -> GibbsLDA:
+            return GibbsLDA(n_topics=settings.n_topics, alpha=settings.alpha,
+                            beta=settings.beta, iterations=settings.iterations, seed=seed)
+
+        lda = sampler().fit(X)
         scores = (score_topics(labels, lda.doc_topic_, threshold=settings.threshold)
                   if labels is not None else None)
         params = {"n_topics": settings.n_topics, "alpha": settings.alpha,
                   "beta": settings.beta, "iterations": settings.iterations,
-                  "seed": settings.seed, "threshold": settings.threshold}
+                  "seed": seed, "threshold": settings.threshold}
+        perplexity = None
+        if settings.held_out > 0:
+            from pipeline.experiments.heldout import gibbs_perplexity, held_out_split
+
+            split = held_out_split(X.shape[0], settings.held_out, settings.split_seed)
+            perplexity = gibbs_perplexity(sampler(), X, split)
+            params |= {"held_out": settings.held_out, "split_seed": settings.split_seed}
         return MethodResult("lda", params, settings.n_topics, scores,
-                            topic_word=lda.topic_word_, doc_topic=lda.doc_topic_)
+                            topic_word=lda.topic_word_, doc_topic=lda.doc_topic_,
+                            perplexity=perplexity)
     if method == "svm":
         sizes = np.unique(labels, return_counts=True)[1]
         folds = int(min(settings.n_folds, sizes.min()))
         if folds < 2 or len(sizes) < 2:
-            return MethodResult("svm", {"n_folds": folds}, 0, None,
+            return MethodResult("svm", {"n_folds": folds, "seed": seed}, 0, None,
                                 note="skipped: needs 2 labels with 2 documents each")
-        svm = svm_baseline(X, labels, n_folds=folds, seed=settings.seed)
+        svm = svm_baseline(X, labels, n_folds=folds, seed=seed)
         values = np.unique(labels)
         predicted = np.searchsorted(values, svm.predictions)
-        return MethodResult("svm", {"n_folds": folds, "C": 1.0, "seed": settings.seed,
+        return MethodResult("svm", {"n_folds": folds, "C": 1.0, "seed": seed,
                                     "labels": values.tolist()}, len(values), svm.scores,
                             accuracy=svm.accuracy, doc_topic=np.eye(len(values))[predicted])
     raise ExperimentError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
-
-
-# -- recording -------------------------------------------------------------------------------
-
-
-@dataclass
-class RunRows:
-    """The gold rows of the runs of one experiment, gathered before they are written."""
-
-    tables: dict[str, list[pa.Table]] = field(default_factory=lambda: {t: [] for t in GOLD})
-    run_ids: list[str] = field(default_factory=list)
-
-    def add(self, experiment: str, result: MethodResult, corpus: Corpus,
-            extra: dict[str, Any] | None = None, detail: str | None = None) -> str:
-        """Add one method's rows (``detail``: JSON for its evaluations); returns its run id."""
-        inputs = corpus_fingerprint(corpus)
-        params = result.params | (extra or {})
-        run_id = f"{experiment}:{result.method}:{fingerprint(inputs, result.method, params)}"
-        self.run_ids.append(run_id)
-        self.tables["model_runs"].append(pa.Table.from_pylist([{
-            "run_id": run_id, "model_kind": MODEL_KIND[result.method],
-            "experiment": experiment,
-            "params": json.dumps(params | {"scree": result.scree, "note": result.note},
-                                 sort_keys=True, default=str),
-            "topics": result.topics, "vocabulary_size": corpus.shape[1],
-            "n_documents": corpus.shape[0], "input_fingerprint": inputs,
-            "code_version": code_version()}], schema=TABLES["model_runs"].schema))
-        if result.topic_word is not None:
-            self.tables["topic_words"].append(_topic_words(run_id, result.topic_word,
-                                                           corpus.codeword_ids))
-        if result.doc_topic is not None:
-            self.tables["document_topics"].append(_document_topics(run_id, result.doc_topic,
-                                                                   corpus.doc_ids))
-        metrics: dict[str, float] = {}
-        if result.scores is not None:
-            metrics = result.scores.as_dict()
-        if result.accuracy is not None:
-            metrics["accuracy"] = result.accuracy
-        self.evaluate(run_id, metrics, detail)
-        return run_id
-
-    def evaluate(self, run_id: str, metrics: dict[str, float], detail: str | None = None
-                 ) -> None:
-        if not metrics:
-            return
-        values = list(metrics.values())
-        self.tables["evaluations"].append(pa.table({
-            "run_id": pa.array([run_id] * len(metrics), pa.string()),
-            "metric": pa.array(list(metrics), pa.string()),
-            "value": pa.array(values, pa.float64(), mask=np.isnan(values)),
-            "detail": pa.array([detail] * len(metrics), pa.string())}))
-
-    def write(self, run: StageRun, date: dt.date) -> None:
-        """Replace these run ids' rows in the gold partitions of ``date``, keeping the others."""
-        mine = sorted(set(self.run_ids))
-        for table in GOLD:
-            schema = TABLES[table].schema
-            new = [part.cast(schema) for part in self.tables[table]]
-            run.warehouse.replace_rows(table, date, "run_id", mine,
-                                       pa.concat_tables(new) if new else schema.empty_table())
-            run.wrote(table, sum(part.num_rows for part in new))
-
-
-def _topic_words(run_id: str, topic_word: NDArray, codeword_ids: NDArray) -> pa.Table:
-    parts = []
-    for k in range(topic_word.shape[0]):
-        top = np.argsort(-np.abs(topic_word[k]), kind="stable")[:TOP_WORDS]
-        parts.append(pa.table({
-            "run_id": pa.array([run_id] * len(top), pa.string()),
-            "topic_id": np.full(len(top), k, np.int32),
-            "codeword_id": codeword_ids[top].astype(np.int64),
-            "weight": topic_word[k, top].astype(np.float64)}))
-    return pa.concat_tables(parts) if parts else TABLES["topic_words"].schema.empty_table()
-
-
-def _document_topics(run_id: str, doc_topic: NDArray, doc_ids: NDArray) -> pa.Table:
-    n_docs, n_topics = doc_topic.shape
-    return pa.table({
-        "run_id": pa.array([run_id] * (n_docs * n_topics), pa.string()),
-        "doc_id": pa.array(np.repeat(doc_ids.astype(object), n_topics).tolist(), pa.string()),
-        "topic_id": np.tile(np.arange(n_topics, dtype=np.int32), n_docs),
-        "proportion": np.asarray(doc_topic, np.float64).ravel()})

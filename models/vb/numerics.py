@@ -1,6 +1,6 @@
 """The mathematics of online VB LDA (Hoffman, Blei & Bach 2010): pure functions on tensors.
 
-`models.vb.OnlineLDA` and the E-step (`models.vb_estep`) are built of these; they are kept apart
+`models.vb.OnlineLDA` and the E-step (`models.vb.estep`) are built of these; they are kept apart
 so that each can be read, tested and timed on its own. Notation and numerics are explained in
 `models.vb`.
 """
