@@ -146,12 +146,6 @@ def _self_occlusion(cam_xyz: np.ndarray, joints: np.ndarray) -> np.ndarray:
     return (np.linalg.norm(closest - trunk, axis=-1) < 0.14) & (s > 0) & (s < 0.97)
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Half-open index runs [a, b) where ``mask`` is true."""
-    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
-    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
-
-
 def _ar1_noise(rng: np.random.Generator, shape: tuple[int, ...], rho: float) -> np.ndarray:
     """Unit-variance AR(1) noise along axis 0 (stationary from the first frame)."""
     e = rng.standard_normal(shape)
@@ -244,7 +238,7 @@ def _track_spans(detectable: np.ndarray, log_period: float, rng: np.random.Gener
     """Frame spans [a, b) the tracker keeps a person, from a per-frame detectability mask."""
     gap = max(1, round(DROPOUT_S / log_period))
     spans: list[tuple[int, int]] = []
-    runs = [r for r in _runs(detectable) if r[1] - r[0] >= 1]
+    runs = [r for r in tracker_faults.true_runs(detectable) if r[1] - r[0] >= 1]
     # Merge runs separated by short drop-outs.
     merged: list[list[int]] = []
     for a, b in runs:
@@ -312,7 +306,7 @@ def _report(person_id: int, session: int, frame: np.ndarray, joints: np.ndarray,
     # Facing away: the direction faced points away from the camera.
     to_cam = np.arctan2(camera.y - joints[:, J["torso"], 1], camera.x - joints[:, J["torso"], 0])
     away = np.cos(heading - to_cam) < -0.35
-    for a, b in _runs(away):
+    for a, b in tracker_faults.true_runs(away):
         if rng.random() < SWAP_PROB and on.left_right_swap:
             out[a:b] = out[a:b][:, _SWAP]
             conf[a:b] = conf[a:b][:, _SWAP]

@@ -29,7 +29,8 @@ def box_distance(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarr
     return np.sqrt(np.sum(gap * gap, axis=-1))
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Half-open index runs [a, b) where the 1-D ``mask`` is true."""
     edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
     return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
 
@@ -64,7 +65,7 @@ def snap_hands(cam: np.ndarray, joints: np.ndarray, camera: CameraPose,
         dist = box_distance(joints[:, hand], lo, hi)
         nearest = np.argmin(dist, axis=1)
         touching = dist[np.arange(n), nearest] < knobs.SNAP_DISTANCE_M
-        for a, b in _runs(touching):
+        for a, b in true_runs(touching):
             if rng.random() >= knobs.SNAP_PROB:
                 continue
             hold = round(rng.uniform(*knobs.SNAP_HOLD_S) / log_period)
@@ -91,7 +92,7 @@ def merge_objects(cam: np.ndarray, joints: np.ndarray, camera: CameraPose,
     dist = box_distance(joints[:, J["torso"]], lo, hi)
     nearest = np.argmin(dist, axis=1)
     close = dist[np.arange(len(cam)), nearest] < knobs.MERGE_DISTANCE_M
-    for a, b in _runs(close):
+    for a, b in true_runs(close):
         if rng.random() >= knobs.MERGE_PROB:
             continue
         obj = np.bincount(nearest[a:b]).argmax()
