@@ -10,26 +10,15 @@ markdown table: per point, the mean over the seeds and the spread (min-max) of i
 V-measure, batch LDA's, the gap between them (batch minus VB), the topics VB ends the week with,
 and both models' held-out perplexity; then each seed's figures under the defaults.
 
-Experiment 3 is run as `pipeline.experiments.exp3` runs it, replicated here rather than called
-(its functions read a warehouse, or take its private day table): the clips of day 1 seed as many
-topics as key objects (12) by collapsed Gibbs with the seed priors (``vb.seed_alpha``,
-``vb.seed_beta``), the Gibbs and VB seeds derived from the model seed and the first day as the
-nightly model derives them (`pipeline.model.night_seed`, `pipeline.model.vb_params`); each later
-day, in order, is one `OnlineLDA.nightly_update` (topics added, the day's clips learned in
-mini-batches of ``vb.batch_size``, unused topics pruned); VB's topic proportions of every clip
-are scored against the labels. Two ``[vb]`` keys are passed on here that `vb_params` does not
-pass yet: ``vb.new_topic_mass`` and ``vb.min_documents``, the online low-pass filter f of
-`models.vb.low_pass` (the paper's VB, and exp3's until it reads the key, learns every codeword;
-with f > 1 day 1 is seeded as the nightly model seeds it, `OnlineLDA.seed_night`). The
-reference, batch collapsed Gibbs LDA on every clip (``[models]`` α, β, K = the number of labels,
-the batch low-pass filter ``models.low_pass_min_docs``), is fitted by
-`pipeline.experiments.core.fit_method`, as exp3 fits it. Held-out perplexity is exp3's too
-(`pipeline.experiments.heldout`): 20 % of the clips, a split seeded by the configured seed, are
-held out; VB is run again day by day on the other clips, batch LDA fitted again on them, and both
-score the held-out clips by document completion over the batch low-pass vocabulary
-(`models.perplexity`; a codeword VB does not hold scores at its prior η). One difference from a
-warehouse: a day's clips are learned in the order the simulator annotates them (by start time),
-where a warehouse orders them by document id (by track uuid).
+Experiment 3 is run as `awh experiment vbstudy` runs it on a warehouse
+(`pipeline.experiments.vb_study`: its grid, and exp3's `vb_result` for each point): the clips of
+day 1 seed as many topics as key objects (12) by collapsed Gibbs with the seed priors, each
+later day is one `OnlineLDA.nightly_update`, VB's topic proportions of every clip are scored
+against the labels, and held-out perplexity is exp3's (20 % of the clips held out, document
+completion over the batch low-pass vocabulary). The reference is batch collapsed Gibbs LDA on
+every clip, fitted as exp3 fits it. One difference from a warehouse: a day's clips are learned
+in the order the simulator annotates them (by start time), where a warehouse orders them by
+document id (by track uuid).
 
 Encoding takes ~40 s per simulated week on 2 cores; ``--cache FILE`` keeps the encoded clips in a
 pickle for later runs (written when missing, read when present; delete it after changing the
@@ -39,14 +28,13 @@ simulator or the encoder). The full grid takes ~4 minutes more on 2 cores.
 from __future__ import annotations
 
 import argparse
-import dataclasses
+import datetime as dt
 import multiprocessing
 import pickle
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import torch
@@ -54,39 +42,15 @@ from numpy.typing import NDArray
 
 from benchmarks.calibration import START, encode_day
 from models.corpus import Corpus, build_corpus, low_pass
-from models.evaluation import score_topics
-from models.gibbs import GibbsLDA
-from models.perplexity import held_out_perplexity, vb_topics
-from models.vb import OnlineLDA
 from pipeline.config import Config, VBSection
 from pipeline.experiments.core import FitSettings, fit_method
+from pipeline.experiments.exp3 import ClipDays, vb_result
 from pipeline.experiments.heldout import HELD_OUT, HeldOutSplit, held_out_split
-from pipeline.model import night_seed, vb_params
+from pipeline.experiments.vb_study import Point, grid
 from simulate.difficulty import Difficulty
 from simulate.world import default_world
 
 Clip = tuple[str, np.ndarray, np.ndarray]  # (label, codeword ids, counts)
-PAPER = {"kappa": 0.7, "tau0": 10.0, "alpha": 0.005, "eta": 0.01, "seed_alpha": 0.005,
-         "seed_beta": 0.01, "prune_threshold": 0.01, "topics_added_per_night": 1,
-         "new_topic_mass": 0.0, "min_documents": 1}
-"""The paper's values of the ``[vb]`` keys the grid varies (new topics at the prior, no filter)."""
-
-
-@dataclass(frozen=True)
-class Point:
-    """One grid point: the ``[vb]`` keys it changes from the configured defaults."""
-
-    name: str
-    vb: dict[str, Any] = field(default_factory=dict)
-
-    def config(self) -> Config:
-        return dataclasses.replace(Config(), vb=dataclasses.replace(VBSection(), **self.vb))
-
-    def changes(self) -> str:
-        """What the point changes, against the configured defaults."""
-        defaults = VBSection()
-        changed = {k: v for k, v in self.vb.items() if getattr(defaults, k) != v}
-        return ", ".join(f"{k} = {v:g}" for k, v in changed.items()) or "(none)"
 
 
 # eq=False: it holds arrays.
@@ -140,51 +104,22 @@ def build_week(seed: int, days: list[list[Clip]], config: Config) -> Week:
                 held_out_split(corpus.shape[0], HELD_OUT, config.warehouse.seed))
 
 
-def n_seed_topics(config: Config) -> int:
-    """Experiment 3's first topic count: ``vb.initial_topics``, else the key objects."""
-    return config.vb.initial_topics or len(default_world().key_objects)
-
-
-def incremental(week: Week, point: Point, model_seed: int, rows: NDArray[np.intp]
-                ) -> tuple[OnlineLDA, list[int]]:
-    """Experiment 3's incremental run on ``rows`` under the point's ``[vb]`` keys (exp3's
-    ``_incremental``): the model and its topic count after each day."""
-    config = point.config()
-    corpus, first_day = week.corpus, START
-    first = rows[week.row_days[rows] == 0]
-    seed_rows = corpus.matrix[first]
-    n_topics = n_seed_topics(config)
-    gibbs = GibbsLDA(n_topics=n_topics, alpha=config.vb.seed_alpha, beta=config.vb.seed_beta,
-                     iterations=config.models.gibbs_iterations,
-                     seed=night_seed(model_seed, first_day))
-    seeded = dataclasses.replace(config, warehouse=dataclasses.replace(config.warehouse,
-                                                                       seed=model_seed))
-    model = OnlineLDA(vb_params(seeded, first_day, n_topics))
-    # As exp3 and the nightly model seed: day 1's codewords through the online filter.
-    model.seed_night(seed_rows, corpus.codeword_ids,
-                     lambda passed: gibbs.fit(passed).topic_word_counts_)
-    topics_per_day = [model.n_topics]
-    for day in range(1, int(week.row_days.max()) + 1):
-        model.nightly_update(corpus.matrix[rows[week.row_days[rows] == day]],
-                             corpus.codeword_ids)
-        topics_per_day.append(model.n_topics)
-    return model, topics_per_day
+def clip_days(week: Week, config: Config) -> ClipDays:
+    """The week as exp3 takes a warehouse's clips: each row's date (day 0 = ``START``), the
+    seed topics ``vb.initial_topics``, else the key objects."""
+    n_days = int(week.row_days.max()) + 1
+    days = [START + dt.timedelta(days=d) for d in range(n_days)]
+    return ClipDays(week.corpus, np.array(days, dtype=object)[week.row_days], days,
+                    config.vb.initial_topics or len(default_world().key_objects))
 
 
 def vb_figures(week: Week, point: Point, model_seed: int) -> dict[str, float]:
     """VB's V-measure on every clip, its final topic count and its held-out perplexity."""
-    config = point.config()
-    everything = np.arange(week.corpus.shape[0], dtype=np.intp)
-    model, topics_per_day = incremental(week, point, model_seed, everything)
-    proportions = model.transform(week.corpus.matrix, week.corpus.codeword_ids)
-    scores = score_topics(week.labels, proportions,
-                          threshold=config.models.classification_threshold)
-    trained, _ = incremental(week, point, model_seed, week.split.train)
-    topic_word, alpha = vb_topics(trained, week.filtered.codeword_ids)
-    perplexity = held_out_perplexity(topic_word, alpha, week.filtered.matrix[week.split.test],
-                                     seed=week.split.seed)
-    return {"v": scores.v_measure, "topics": float(topics_per_day[-1]),
-            "perplexity": perplexity, "classified": float(scores.n_classified)}
+    config = point.config(Config())
+    result = vb_result(clip_days(week, config), week.filtered, week.labels, config, model_seed,
+                       week.split)
+    return {"v": result.scores.v_measure, "topics": float(result.topics),
+            "perplexity": float(result.perplexity), "classified": float(result.scores.n_classified)}
 
 
 def lda_figures(week: Week, model_seed: int) -> dict[str, float]:
@@ -194,36 +129,6 @@ def lda_figures(week: Week, model_seed: int) -> dict[str, float]:
                                        seed=model_seed)
     result = fit_method("lda", week.filtered, week.labels, settings)
     return {"v": result.scores.v_measure, "perplexity": float(result.perplexity)}
-
-
-def grid(kind: str) -> list[Point]:
-    """The points: the paper's values, the defaults, one choice at a time around the defaults,
-    then a few combinations."""
-    points = [Point("paper", dict(PAPER)), Point("defaults")]
-    if kind == "quick":
-        return points
-    one_at_a_time = [
-        ("kappa", 0.55), ("kappa", 0.7), ("kappa", 0.9), ("tau0", 1.0), ("tau0", 10.0),
-        ("tau0", 64.0), ("alpha", 0.005), ("alpha", 0.05), ("alpha", 0.5), ("eta", 0.01),
-        ("eta", 0.03), ("eta", 0.1), ("seed_alpha", 0.005), ("seed_alpha", 0.05),
-        ("seed_alpha", 0.5), ("seed_beta", 0.01), ("seed_beta", 0.03),
-        ("prune_threshold", 0.0), ("prune_threshold", 0.01), ("prune_threshold", 0.03),
-        ("topics_added_per_night", 0), ("topics_added_per_night", 1),
-        ("new_topic_mass", 0.0), ("new_topic_mass", 0.1), ("new_topic_mass", 0.3),
-        ("min_documents", 1), ("min_documents", 2), ("min_documents", 3), ("min_documents", 5),
-    ]
-    defaults = VBSection()
-    points += [Point(f"{key} = {value:g}", {key: value}) for key, value in one_at_a_time
-               if getattr(defaults, key) != value]
-    filtered = PAPER | {"min_documents": VBSection().min_documents}
-    points += [
-        Point("paper + filter", filtered),
-        Point("paper + filter + new-topic mass",
-              filtered | {"new_topic_mass": VBSection().new_topic_mass}),
-        Point("no filter, best", {"min_documents": 1, "kappa": 0.9, "eta": 0.1}),
-        Point("kappa 0.9, eta 0.1", {"kappa": 0.9, "eta": 0.1}),
-    ]
-    return points
 
 
 _WEEKS: dict[int, Week] = {}
@@ -266,7 +171,7 @@ def _cell(values: Sequence[float], digits: int = 3) -> str:
 def print_table(points: Sequence[Point], lda: dict[int, dict[str, float]],
                 vb: dict[str, dict[int, dict[str, float]]]) -> None:
     seeds = sorted(lda)
-    print("| point | changes from the defaults | VB V | batch LDA V | gap | VB topics "
+    print("| point | changes from the configuration | VB V | batch LDA V | gap | VB topics "
           "| VB perplexity | LDA perplexity |")
     print("|---|---|---|---|---|---|---|---|")
     lda_v = [lda[s]["v"] for s in seeds]
@@ -274,15 +179,15 @@ def print_table(points: Sequence[Point], lda: dict[int, dict[str, float]],
     for point in points:
         runs = [vb[point.name][s] for s in seeds]
         gap = [lda[s]["v"] - r["v"] for s, r in zip(seeds, runs, strict=True)]
-        print(f"| {point.name} | {point.changes()} | {_cell([r['v'] for r in runs])} "
+        print(f"| {point.name} | {point.changes(VBSection())} | {_cell([r['v'] for r in runs])} "
               f"| {_cell(lda_v)} | {_cell(gap)} | {_cell([r['topics'] for r in runs], 1)} "
               f"| {_cell([r['perplexity'] for r in runs], 0)} | {lda_p} |")
     print()
-    print("| seed | VB V (defaults) | batch LDA V | gap | VB topics | VB perplexity "
+    print("| seed | VB V (configured) | batch LDA V | gap | VB topics | VB perplexity "
           "| LDA perplexity |")
     print("|---|---|---|---|---|---|---|")
     for s in seeds:
-        r, b = vb["defaults"][s], lda[s]
+        r, b = vb["configured"][s], lda[s]
         print(f"| {s} | {r['v']:.3f} | {b['v']:.3f} | {b['v'] - r['v']:.3f} "
               f"| {r['topics']:.0f} | {r['perplexity']:.0f} | {b['perplexity']:.0f} |")
 
@@ -293,7 +198,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--days", type=int, default=7)
     parser.add_argument("--grid", choices=("full", "quick"), default="full",
                         help="full: one choice at a time and combinations; quick: the paper's "
-                             "values and the defaults.")
+                             "values and the configured ones.")
     parser.add_argument("--model-seed", type=int, default=0,
                         help="The model seed of every fit (exp3's default: the configured one).")
     parser.add_argument("--workers", type=int, default=2)
@@ -305,7 +210,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     config = Config()
     clips = encode_weeks(seeds, args.days, args.workers, args.cache)
     weeks = {s: build_week(s, clips[s], config) for s in seeds}
-    points = grid(args.grid)
+    points = grid(Config(), args.grid)
     lda, vb = measure(weeks, points, args.model_seed, args.workers)
     print(f"vb_study: Experiment 3 on the default simulated week ({args.days} days), simulator "
           f"seeds {args.seeds}, model seed {args.model_seed}; mean over the seeds (min-max); "

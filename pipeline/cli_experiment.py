@@ -1,4 +1,4 @@
-"""``awh experiment ...``: the paper's Experiments 1 to 3 and the sensitivity study.
+"""``awh experiment ...``: the paper's Experiments 1 to 3, the sensitivity study, the VB study.
 
 The commands parse, run one function of :mod:`pipeline.experiments` under the warehouse lock,
 and print the figures, the paper's beside ours (:mod:`pipeline.experiments.report`). Heavy
@@ -55,7 +55,7 @@ def seeds_option(command: Callable[..., None]) -> Callable[..., None]:
 @click.group()
 def experiment() -> None:
     """The paper's experiments: exp1 (Table 1), exp2a, exp2b, exp3 (Table 3), sensitivity
-    (Table 2)."""
+    (Table 2), and vbstudy (the settings of Table 3's online VB)."""
 
 
 @experiment.command("exp1")
@@ -148,3 +148,24 @@ def exp3(state, seeds: tuple[int, ...] | None) -> None:
     with stage_run(warehouse, "experiment_exp3") as run:
         result = run_exp3(run, config, seeds=seeds)
     _echo_lines(exp3_lines(result))
+
+
+@experiment.command("vbstudy")
+@click.option("--grid", "grid_name", type=click.Choice(["quick", "full"]), default="quick",
+              show_default=True, help="quick: the paper's [vb] values and the configured ones; "
+              "full: also one key at a time around the configured values, and combinations.")
+@seeds_option
+@executor_options
+@click.pass_obj
+def vbstudy(state, grid_name: str, seeds: tuple[int, ...] | None, workers: int,
+            executor_kind: str, scheduler: str | None) -> None:
+    """Experiment 3's online VB under a grid of [vb] settings, against batch LDA."""
+    from pipeline.experiments.report import vb_study_lines
+    from pipeline.experiments.vb_study import run_vb_study
+    from pipeline.workspace import stage_run
+
+    warehouse, config = _open(state)
+    with stage_run(warehouse, "experiment_vb_study") as run:
+        result = run_vb_study(run, config, grid_name,
+                              executor_spec(executor_kind, workers, scheduler), seeds=seeds)
+    _echo_lines(vb_study_lines(result))

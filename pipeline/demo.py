@@ -87,6 +87,8 @@ def run_demo(demo_dir: Path) -> None:
         _step(title, *w, "sql", query)
     _step("Experiment 1: the paper's Table 1 on the annotated clips", *w, "experiment", "exp1")
     _step("Experiment 3: incremental against batch learning", *w, "experiment", "exp3")
+    _step("Online VB under the paper's settings and the configured ones", *w, "experiment",
+          "vbstudy", "--grid", "quick")
     _step("The experiments report", *w, "report", "experiments")
     click.echo(f"\nQuery the warehouse yourself with: awh --warehouse {warehouse} sql 'SELECT ...'")
     click.echo(f"Reports (open in a browser): {warehouse / 'reports' / 'index.html'}")

@@ -10,6 +10,7 @@ Modules, one job each:
 - :mod:`.exp2`: Experiment 2A (clip topics against *concat* topics, an observation's clips
   joined) and 2B (topics of *whole* observations against the labels);
 - :mod:`.exp3`: Experiment 3, incremental VB against batch LDA (Table 3);
+- :mod:`.vb_study`: Experiment 3's online VB under a grid of ``[vb]`` settings;
 - :mod:`.encoding`: clips encoded again in memory, under other encoder parameters;
 - :mod:`.sensitivity`: the sensitivity study (Table 2);
 - :mod:`.paper`: the paper's published figures;

@@ -33,6 +33,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import pyarrow as pa
 from numpy.typing import NDArray
 
 from models.corpus import Corpus, align_columns, low_pass
@@ -59,6 +60,7 @@ from pipeline.model import night_seed, torch_threads, vb_params
 from pipeline.objects import key_objects_for
 from pipeline.progress import StageProgress
 from pipeline.workspace import StageRun
+from warehouse.lake import Warehouse
 
 log = logging.getLogger(__name__)
 
@@ -79,7 +81,7 @@ class Exp3Result:
 
 
 @dataclass(frozen=True)
-class _Days:
+class ClipDays:
     """The clip corpus by day: each row's date, the days in order, the seed topic count."""
 
     corpus: Corpus
@@ -88,7 +90,7 @@ class _Days:
     n_seed_topics: int
 
 
-def _incremental(days: _Days, config: Config, seed: int, rows: NDArray[np.intp]
+def incremental(days: ClipDays, config: Config, seed: int, rows: NDArray[np.intp]
                  ) -> tuple[OnlineLDA, list[int]]:
     """Seed on the first day's ``rows`` by Gibbs, then update by online VB day by day on the
     later days' ``rows``; the model and its topic count after each day."""
@@ -115,17 +117,17 @@ def _incremental(days: _Days, config: Config, seed: int, rows: NDArray[np.intp]
     return model, topics_per_day
 
 
-def _vb_result(days: _Days, filtered: Corpus, labels: NDArray, config: Config, seed: int,
+def vb_result(days: ClipDays, filtered: Corpus, labels: NDArray, config: Config, seed: int,
                split: HeldOutSplit) -> MethodResult:
     """The incremental model under one model seed, scored on every clip, and its held-out
     perplexity from a second run on the training clips."""
     everything = np.arange(days.corpus.shape[0], dtype=np.intp)
-    model, topics_per_day = _incremental(days, config, seed, everything)
+    model, topics_per_day = incremental(days, config, seed, everything)
     proportions = model.transform(days.corpus.matrix, days.corpus.codeword_ids)
     scores = score_topics(labels, proportions, threshold=config.models.classification_threshold)
     perplexity = None
     try:
-        trained, _ = _incremental(days, config, seed, split.train)
+        trained, _ = incremental(days, config, seed, split.train)
     except TooFewForTopicsError as err:
         log.warning("experiment 3: no held-out perplexity for VB under seed %d: %s", seed, err)
     else:
@@ -153,8 +155,8 @@ def run_exp3(run: StageRun, config: Config, *, seeds: Sequence[int] | None = Non
         return _run_exp3(run, config, model_seeds(config, seeds))
 
 
-def _run_exp3(run: StageRun, config: Config, seeds: tuple[int, ...]) -> Exp3Result:
-    warehouse = run.warehouse
+def clip_days(warehouse: Warehouse, config: Config) -> tuple[ClipDays, NDArray, pa.Table]:
+    """Every clip document of the warehouse by day, its labels, and the documents table."""
     documents = load_documents(warehouse, "clip")
     corpus = stored_corpus(warehouse, documents)
     labels = clip_labels(documents, corpus)
@@ -165,15 +167,21 @@ def _run_exp3(run: StageRun, config: Config, seeds: tuple[int, ...]) -> Exp3Resu
     check_corpus("experiment 3", corpus, n_seed_topics)
     date_of = dict(zip(documents["doc_id"].to_pylist(), documents["date"].to_pylist(),
                        strict=True))
-    days = _Days(corpus, np.array([date_of[d] for d in corpus.doc_ids.tolist()]), day_list,
-                 n_seed_topics)
+    days = ClipDays(corpus, np.array([date_of[d] for d in corpus.doc_ids.tolist()]), day_list,
+                    n_seed_topics)
+    return days, labels, documents
+
+
+def _run_exp3(run: StageRun, config: Config, seeds: tuple[int, ...]) -> Exp3Result:
+    days, labels, documents = clip_days(run.warehouse, config)
+    corpus, day_list = days.corpus, days.days
 
     filtered, _ = low_pass(corpus, min_documents=config.models.low_pass_min_docs)
     settings = FitSettings.from_config(config, len(np.unique(labels)), held_out=HELD_OUT)
     split = held_out_split(corpus.shape[0], HELD_OUT, settings.split_seed)
     results: dict[str, tuple[MethodResult, ...]] = {}
     with StageProgress("exp3", 3 * len(seeds), "fits") as progress:
-        results["vb"] = tuple(_vb_result(days, filtered, labels, config, s, split)
+        results["vb"] = tuple(vb_result(days, filtered, labels, config, s, split)
                               for s in seeds)
         progress.advance(len(seeds), detail="incremental VB")
         results["lda"] = fit_seeds("lda", filtered, labels, settings, seeds)

@@ -21,6 +21,7 @@ from pipeline.experiments.summary import Spread, metric_values, seeds_line
 
 if TYPE_CHECKING:  # exp3 imports torch, which the other experiments do not need
     from pipeline.experiments.exp3 import Exp3Result
+    from pipeline.experiments.vb_study import VBStudyResult
 
 TITLES = {"random": "random", "kmeans": "k-means", "lsa": "LSA", "lda": "LDA", "svm": "SVM"}
 
@@ -199,4 +200,32 @@ def exp3_lines(result: Exp3Result) -> list[str]:
     accuracy = metric_values(result.results["svm"], "accuracy")
     if accuracy.n and not math.isnan(accuracy.mean):
         lines.append(f"SVM accuracy {accuracy.text()} (5-fold cross-validation)")
+    return _with_seeds(lines, result.seeds, with_lsa=False)
+
+
+def vb_study_lines(result: VBStudyResult) -> list[str]:
+    """The VB study: per grid point, VB's V-measure, its gap to batch LDA, its topics at the
+    end and its held-out perplexity."""
+    lda_v = metric_values(result.lda, "v_measure")
+    lda_p = metric_values(result.lda, "perplexity")
+    lines = [f"VB study ({result.grid} grid): Experiment 3's incremental VB on "
+             f"{result.n_documents} clip documents under {len(result.points)} settings; stored "
+             f"under {result.date}",
+             f"  batch LDA (the reference): V-measure {lda_v.text()}, held-out perplexity "
+             f"{lda_p.text(1)} (paper: VB {PAPER_TABLE3['vb']:.2f}, LDA "
+             f"{PAPER_TABLE3['lda']:.2f})",
+             "  gap = batch LDA's V-measure - VB's, per seed, then averaged; lower perplexity "
+             "is better",
+             f"  {'point':<32} {'VB V-measure':>14} {'gap':>14} {'topics':>10} "
+             f"{'perplexity':>16}  changes from the configuration"]
+    for point in result.points:
+        runs = result.vb[point.name]
+        gap = Spread.of([lda.scores.v_measure - vb.scores.v_measure
+                         if lda.scores is not None and vb.scores is not None else None
+                         for lda, vb in zip(result.lda, runs, strict=True)])
+        topics = Spread.of([r.topics for r in runs])
+        lines.append(f"  {point.name:<32} {metric_values(runs, 'v_measure').text():>14} "
+                     f"{gap.text():>14} {topics.text(1):>10} "
+                     f"{metric_values(runs, 'perplexity').text(1):>16}  "
+                     f"{point.changes(result.configured)}")
     return _with_seeds(lines, result.seeds, with_lsa=False)

@@ -69,7 +69,8 @@ def test_experiments_not_run_say_how_to_run_them(two_nights, written) -> None:
     text = written[experiments_path(two_nights)].decode()
     assert _headings(text) == [title for _, title in experiments.SECTIONS]
     for command in ("awh experiment exp1", "awh experiment exp2a", "awh experiment exp2b",
-                    "awh experiment sensitivity", "awh experiment exp3"):
+                    "awh experiment sensitivity", "awh experiment exp3",
+                    "awh experiment vbstudy --grid full"):
         assert f"not run yet: <code>{command}</code>" in text
 
 
