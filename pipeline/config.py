@@ -189,6 +189,13 @@ class VBSection:
                                 "where VB's V-measure fell 0.08 under batch LDA's, against "
                                 "0.01 at 3 (benchmarks/vb_study.py)")
     prune_threshold: float = _param(0.01, "a topic whose share of use falls under this is pruned")
+    retire_below: float = _param(0.01, "at the end of a night, a codeword whose mass in the model "
+                                 "(expected tokens over every topic) has decayed under this is "
+                                 "dropped, and comes back as a new one; 0: every codeword stays "
+                                 "(the paper's), and the model widens every night")
+    pending_nights: int = _param(30, "a codeword the low-pass filter holds back is forgotten "
+                                 "after this many nights without a document bringing it; 0: "
+                                 "held back for ever, and the held-back set grows every night")
     device: str = _param("auto", "torch device: auto (CUDA when present), cpu or cuda")
     threads: int = _param(1, "CPU threads of the VB update; 1 is fastest on small mini-batches")
     e_step_dtype: str = _param("float64", "VB E-step precision: float64 repeats scikit-learn's "

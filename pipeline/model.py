@@ -111,6 +111,7 @@ def vb_params(config: Config, date: dt.date, n_topics: int) -> VBParams:
                     prune_threshold=v.prune_threshold,
                     topics_added_per_night=v.topics_added_per_night,
                     new_topic_mass=v.new_topic_mass, min_documents=v.min_documents,
+                    retire_below=v.retire_below, pending_nights=v.pending_nights,
                     n_topics=n_topics, seed=night_seed(config.warehouse.seed, date),
                     device=v.device, e_step_dtype=v.e_step_dtype)
 

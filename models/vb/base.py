@@ -15,6 +15,7 @@ import torch
 
 from models.errors import NotFittedError
 from models.vb.codebook import Codebook
+from models.vb.lazy_lambda import LazyLambda
 from models.vb.low_pass import PendingCodewords
 from models.vb.numerics import DTYPE, E_STEP_DTYPES, resolve_device
 from models.vb.params import VBParams
@@ -54,6 +55,8 @@ class OnlineLDABase:
         t, the mini-batch updates done.
     n_docs_seen_ : int
         Documents learned from (the Gibbs seed's included).
+    n_nights_ : int
+        Nights learned by `OnlineLDA.nightly_update` (the seed's is night 0).
     pending_ : PendingCodewords
         The codewords the low-pass filter holds back (a copy; empty when
         ``params.min_documents`` is 1).
@@ -64,7 +67,7 @@ class OnlineLDABase:
         self.device = resolve_device(self.params.device)
         self._e_step_dtype = E_STEP_DTYPES[self.params.e_step_dtype]
         self._rng = np.random.Generator(np.random.PCG64(self.params.seed))
-        self._lambda: torch.Tensor | None = None
+        self._lambda: LazyLambda | None = None
         self._codebook = Codebook()
         self._topic_ids = np.zeros(0, dtype=np.int64)
         self._usage = torch.zeros(0, dtype=DTYPE, device=self.device)
@@ -72,6 +75,7 @@ class OnlineLDABase:
         self._pending = PendingCodewords.empty()
         self.n_updates_ = 0
         self.n_docs_seen_ = 0
+        self.n_nights_ = 0
 
     # -- attributes ---------------------------------------------------------------------------
 
@@ -79,14 +83,14 @@ class OnlineLDABase:
     def is_fitted(self) -> bool:
         return self._lambda is not None
 
-    def _check_fitted(self) -> torch.Tensor:
+    def _check_fitted(self) -> LazyLambda:
         if self._lambda is None:
             raise NotFittedError(type(self).__name__)
         return self._lambda
 
     @property
     def lambda_(self) -> np.ndarray:
-        return self._check_fitted().cpu().numpy().copy()
+        return self._check_fitted().dense().cpu().numpy()
 
     @property
     def vocabulary_(self) -> np.ndarray:
@@ -124,31 +128,37 @@ class OnlineLDABase:
 
     def state_dict(self) -> dict[str, Any]:
         """Everything the next update depends on, as plain values (format: `models.vb.state`)."""
-        lam = self._check_fitted()
+        scaled, scaled_row_sums, scale, offset = self._check_fitted().to_numpy()
         return {
             "format": STATE_FORMAT,
             "params": dataclasses.asdict(self.params),
-            "lambda": lam.cpu().numpy().copy(),
+            "lambda": scaled,
+            "lambda_row_sums": scaled_row_sums,
+            "lambda_scale": scale,
+            "lambda_offset": offset,
             "vocabulary": self._codebook.ids.copy(),
             "topic_ids": self._topic_ids.copy(),
             "usage": self._usage.cpu().numpy().copy(),
             "n_updates": self.n_updates_,
             "n_docs_seen": self.n_docs_seen_,
+            "n_nights": self.n_nights_,
             "next_topic_id": self._next_topic_id,
             "rng_state": self._rng.bit_generator.state,
             "pending_ids": self._pending.ids.copy(),
             "pending_doc_freq": self._pending.doc_freq.copy(),
             "pending_tokens": self._pending.tokens.copy(),
             "pending_statistics": self._pending.statistics.copy(),
+            "pending_last_night": self._pending.last_night.copy(),
         }
 
     @classmethod
     def from_state_dict(cls, state: dict[str, Any], *, device: str | None = None) -> Self:
         """Rebuild a model from `state_dict` output; `device` overrides the saved one."""
-        # A state saved before `VBParams.new_topic_mass` added its topics at the prior: it goes
-        # on as it was built.
+        # A state saved before `VBParams.new_topic_mass` added its topics at the prior, and one
+        # saved before `VBParams.retire_below` kept every codeword: each goes on as it was built.
         try:
-            params = VBParams(**({"new_topic_mass": 0.0} | dict(state["params"])))
+            params = VBParams(**({"new_topic_mass": 0.0, "retire_below": 0.0,
+                                  "pending_nights": 0} | dict(state["params"])))
         except TypeError as err:
             raise BadStateError("state dict", f"its params do not fit VBParams ({err})") from err
         if device is not None:
@@ -158,21 +168,27 @@ class OnlineLDABase:
         problem = f"missing {missing!r}" if missing else shape_problem(state)
         if problem:
             raise BadStateError("state dict", problem)
-        lam = np.asarray(state["lambda"], dtype=np.float64)
-        model._lambda = torch.as_tensor(lam.copy(), dtype=DTYPE, device=model.device)
+        # Formats before 3 saved λ itself: scale 1, offset 0, row sums summed afresh.
+        model._lambda = LazyLambda.from_numpy(
+            state["lambda"], state.get("lambda_row_sums"), float(state.get("lambda_scale", 1.0)),
+            float(state.get("lambda_offset", 0.0)), model.device)
         model._codebook = Codebook(np.asarray(state["vocabulary"], dtype=np.int64).copy())
         model._topic_ids = np.asarray(state["topic_ids"], dtype=np.int64).copy()
         model._usage = torch.as_tensor(np.asarray(state["usage"], dtype=np.float64).copy(),
                                        device=model.device)
         model.n_updates_ = int(state["n_updates"])
         model.n_docs_seen_ = int(state["n_docs_seen"])
+        model.n_nights_ = int(state.get("n_nights", 0))
         model._next_topic_id = int(state["next_topic_id"])
         model._rng.bit_generator.state = state["rng_state"]
         model._pending = PendingCodewords(
             ids=np.asarray(state["pending_ids"], dtype=np.int64).copy(),
             doc_freq=np.asarray(state["pending_doc_freq"], dtype=np.int64).copy(),
             tokens=np.asarray(state["pending_tokens"], dtype=np.float64).copy(),
-            statistics=np.asarray(state["pending_statistics"], dtype=np.float64).copy())
+            statistics=np.asarray(state["pending_statistics"], dtype=np.float64).copy(),
+            last_night=np.asarray(state.get("pending_last_night",
+                                            np.zeros(len(state["pending_ids"]), np.int64)),
+                                  dtype=np.int64).copy())
         return model
 
     def save(self, target: str | os.PathLike[str] | IO[bytes]) -> None:

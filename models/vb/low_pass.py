@@ -17,6 +17,11 @@ left out of every E-step (it moves no document's γ), but nothing of it is lost:
 The counting of a call (`screen`) happens before any of its documents is learned, so a night is
 filtered as a batch would filter it: a codeword in f of tonight's documents learns from all of
 them. The state is plain arrays (`PendingCodewords`), saved with the model (`models.vb.state`).
+
+Most codewords a robot sees are seen once and never again, so the pending set would grow with
+every night of the model's life; a pending codeword no document has brought for
+``VBParams.pending_nights`` nights is forgotten (`PendingCodewords.forget`), its few tokens
+with it.
 """
 
 from __future__ import annotations
@@ -45,17 +50,20 @@ class PendingCodewords:
         Its tokens so far (what the filter holds back, for reports).
     statistics : ndarray of shape (n_topics, n_pending), float64
         The held-back statistics Σ_d n_dw φ_dwk, rows following the model's topics.
+    last_night : ndarray of shape (n_pending,), int64
+        The model's night (`OnlineLDA.n_nights_`) each codeword was last seen on.
     """
 
     ids: np.ndarray
     doc_freq: np.ndarray
     tokens: np.ndarray
     statistics: np.ndarray
+    last_night: np.ndarray
 
     @classmethod
     def empty(cls, n_topics: int = 0) -> PendingCodewords:
         return cls(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.float64),
-                   np.zeros((n_topics, 0), np.float64))
+                   np.zeros((n_topics, 0), np.float64), np.zeros(0, np.int64))
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])
@@ -67,21 +75,27 @@ class PendingCodewords:
         position = np.searchsorted(self.ids, ids).clip(max=len(self) - 1)
         return np.where(self.ids[position] == ids, position, -1)
 
-    def count(self, ids: np.ndarray, doc_freq: np.ndarray, tokens: np.ndarray) -> None:
-        """Add documents and tokens to unique `ids`, inserting the ones not yet pending."""
+    def count(self, ids: np.ndarray, doc_freq: np.ndarray, tokens: np.ndarray,
+              night: int = 0) -> None:
+        """Add documents and tokens to unique `ids`, seen on `night`, inserting the ones not yet
+        pending."""
         position = self.positions(ids)
         old = position >= 0
         self.doc_freq[position[old]] += doc_freq[old]
         self.tokens[position[old]] += tokens[old]
+        self.last_night[position[old]] = night
         if old.all():
             return
         ids = np.concatenate([self.ids, ids[~old]])
         order = np.argsort(ids, kind="stable")
-        new_statistics = np.zeros((self.statistics.shape[0], int((~old).sum())))
+        n_new = int((~old).sum())
+        new_statistics = np.zeros((self.statistics.shape[0], n_new))
         self.ids = ids[order]
         self.doc_freq = np.concatenate([self.doc_freq, doc_freq[~old]])[order]
         self.tokens = np.concatenate([self.tokens, tokens[~old]])[order]
         self.statistics = np.concatenate([self.statistics, new_statistics], axis=1)[:, order]
+        self.last_night = np.concatenate([self.last_night,
+                                          np.full(n_new, night, np.int64)])[order]
 
     def add_statistics(self, ids: np.ndarray, statistics: np.ndarray) -> None:
         """Add held-back statistics (n_topics, len(ids)) to pending `ids` (all pending)."""
@@ -97,9 +111,21 @@ class PendingCodewords:
             taken[:, found] = self.statistics[:, position[found]]
             keep = np.ones(len(self), dtype=bool)
             keep[position[found]] = False
-            self.ids, self.doc_freq = self.ids[keep], self.doc_freq[keep]
-            self.tokens, self.statistics = self.tokens[keep], self.statistics[:, keep]
+            self._keep(keep)
         return taken
+
+    def forget(self, before_night: int) -> np.ndarray:
+        """Remove the codewords last seen before `before_night`; returns their ids."""
+        stale = self.last_night < before_night
+        forgotten = self.ids[stale]
+        if forgotten.size:
+            self._keep(~stale)
+        return forgotten
+
+    def _keep(self, keep: np.ndarray) -> None:
+        self.ids, self.doc_freq = self.ids[keep], self.doc_freq[keep]
+        self.tokens, self.statistics = self.tokens[keep], self.statistics[:, keep]
+        self.last_night = self.last_night[keep]
 
     # -- topic rows, as λ's ----------------------------------------------------------------------
 
@@ -118,7 +144,7 @@ class PendingCodewords:
 
 
 def screen(pending: PendingCodewords, codebook: Codebook, X: sp.csr_matrix,
-           vocabulary: np.ndarray, min_documents: int) -> np.ndarray:
+           vocabulary: np.ndarray, min_documents: int, night: int = 0) -> np.ndarray:
     """Count a call's documents into the filter; which of its codewords the model may learn.
 
     A codeword may be learned when the model holds it, or when its documents so far (pending
@@ -137,6 +163,8 @@ def screen(pending: PendingCodewords, codebook: Codebook, X: sp.csr_matrix,
     vocabulary : ndarray of shape (n_codewords,), int64
     min_documents : int
         f.
+    night : int
+        The model's night, recorded as the pending codewords' last sighting.
 
     Returns
     -------
@@ -155,7 +183,7 @@ def screen(pending: PendingCodewords, codebook: Codebook, X: sp.csr_matrix,
     admitted = total >= min_documents
     tokens = np.bincount(X.indices, weights=X.data, minlength=X.shape[1])
     held = seen[~admitted]
-    pending.count(vocabulary[held], doc_freq[held], tokens[held])
+    pending.count(vocabulary[held], doc_freq[held], tokens[held], night)
     eligible = known.copy()
     eligible[seen[admitted]] = True
     return eligible

@@ -38,23 +38,17 @@ def dirichlet_expectation(concentration: torch.Tensor) -> torch.Tensor:
     return torch.digamma(concentration) - torch.digamma(concentration.sum(1, keepdim=True))
 
 
-def columns_elog_beta(lam: torch.Tensor, columns: np.ndarray, eta: float) -> torch.Tensor:
-    """E[log β] at some of λ's columns: shape (n_topics, len(columns)).
+def elog_beta_columns(gathered: torch.Tensor, row_sums: torch.Tensor) -> torch.Tensor:
+    """E[log β] at some of λ's columns: ψ(λ_kw) - ψ(Σ_w λ_kw), shape of ``gathered``.
 
     Parameters
     ----------
-    lam : tensor of shape (n_topics, n_codewords), float64
-        λ; its row sums Σ_w λ_kw normalise every column.
-    columns : ndarray of shape (n,), int64
-        The λ column of each codeword, or -1 for one λ does not hold, scored as a column at the
-        prior η.
-    eta : float
+    gathered : tensor of shape (n_topics, n), float64
+        λ at the columns (`models.vb.lazy_lambda.LazyLambda.columns`).
+    row_sums : tensor of shape (n_topics,), float64
+        Σ_w λ_kw over every column, which normalises each one.
     """
-    unseen = columns < 0
-    gathered = lam[:, torch.as_tensor(np.where(unseen, 0, columns), device=lam.device)]
-    if unseen.any():
-        gathered[:, torch.as_tensor(unseen, device=lam.device)] = eta
-    return torch.digamma(gathered) - torch.digamma(lam.sum(1, keepdim=True))
+    return torch.digamma(gathered) - torch.digamma(row_sums)[:, None]
 
 
 def shifted_exp(log_values: torch.Tensor, dim: int = -1) -> torch.Tensor:

@@ -18,14 +18,15 @@ from models.errors import BadCorpusError, ModelError
 from models.vb.base import OnlineLDABase
 from models.vb.codebook import Codebook
 from models.vb.estep import fit_gamma
+from models.vb.lazy_lambda import LazyLambda
 from models.vb.low_pass import held_back_statistics, screen, split_columns
 from models.vb.numerics import (
     DTYPE,
     _coo_tensors,
     active_columns,
     check_corpus,
-    columns_elog_beta,
     document_bound,
+    elog_beta_columns,
     learning_rate,
     shifted_exp,
 )
@@ -82,7 +83,7 @@ class OnlineLDA(OnlineLDABase):
         if isinstance(n_docs, bool) or not isinstance(n_docs, int) or n_docs < 0:
             raise BadCorpusError(f"seed_from_counts: n_docs={n_docs!r} should be an integer >= 0")
         lam = torch.as_tensor(counts.toarray(), dtype=DTYPE, device=self.device) + self.params.eta
-        self._reset(lam, vocabulary, n_docs)
+        self._reset(LazyLambda(lam), vocabulary, n_docs)
         return self
 
     def seed_night(self, X: Any, vocabulary: Any,
@@ -112,14 +113,14 @@ class OnlineLDA(OnlineLDABase):
         X, vocabulary = check_corpus(X, vocabulary, "seed_night")
         # A seed replaces whatever the model held: every codeword is screened afresh.
         passed = np.flatnonzero(screen(self._pending, Codebook(), X, vocabulary,
-                                       self.params.min_documents))
+                                       self.params.min_documents, self.n_nights_))
         counts = (fit_counts(X[:, passed].tocsr()) if passed.size
                   else np.zeros((self.params.n_topics, 0)))
         self.seed_from_counts(counts, vocabulary[passed], n_docs=X.shape[0])
         known, held = split_columns(X, self._codebook.columns(vocabulary) >= 0)
         if held.nnz:
             gamma = self._fit_gamma(known, vocabulary, "seed_night")[-1]
-            self._hold_back(held, vocabulary, gamma, self._check_fitted().sum(1))
+            self._hold_back(held, vocabulary, gamma, self._check_fitted().row_sums())
         return self
 
     def _hold_back(self, X: sp.csr_matrix, vocabulary: np.ndarray, gamma: torch.Tensor,
@@ -133,9 +134,10 @@ class OnlineLDA(OnlineLDABase):
         """λ ~ Gamma(100, 1/100) over `vocabulary`, as Hoffman's and scikit-learn's code."""
         shape = (self.params.n_topics, vocabulary.shape[0])
         draws = self._rng.gamma(_INIT_SHAPE, 1.0 / _INIT_SHAPE, shape)
-        self._reset(torch.as_tensor(draws, dtype=DTYPE, device=self.device), vocabulary, 0)
+        self._reset(LazyLambda(torch.as_tensor(draws, dtype=DTYPE, device=self.device)),
+                    vocabulary, 0)
 
-    def _reset(self, lam: torch.Tensor, vocabulary: np.ndarray, n_docs: int) -> None:
+    def _reset(self, lam: LazyLambda, vocabulary: np.ndarray, n_docs: int) -> None:
         self._pending.take(vocabulary)  # a codeword with a column is pending no more
         self._pending.reset_topics(lam.shape[0])
         self._lambda = lam
@@ -145,6 +147,7 @@ class OnlineLDA(OnlineLDABase):
         self._usage = torch.zeros(lam.shape[0], dtype=DTYPE, device=self.device)
         self.n_updates_ = 0
         self.n_docs_seen_ = n_docs
+        self.n_nights_ = 0
 
     # -- learning ----------------------------------------------------------------------------
 
@@ -173,7 +176,7 @@ class OnlineLDA(OnlineLDABase):
         """
         X, vocabulary = check_corpus(X, vocabulary, "partial_fit")
         learnable = screen(self._pending, self._codebook, X, vocabulary,
-                           self.params.min_documents)
+                           self.params.min_documents, self.n_nights_)
         if self._lambda is None:
             filtered = self.params.min_documents > 1
             self._init_random(vocabulary[learnable] if filtered else vocabulary)
@@ -198,8 +201,9 @@ class OnlineLDA(OnlineLDABase):
                          if p.total_docs is not None and self.n_docs_seen_ else 1.0)
                 taken = self._pending.take(self._codebook.ids[-n_new:])
                 fresh += torch.as_tensor(taken * scale, dtype=DTYPE, device=self.device)
-            lam = torch.cat([lam, fresh], dim=1)
-        elog_beta = columns_elog_beta(lam, columns, p.eta)
+            lam.append_columns(fresh)
+        row_sums = lam.row_sums()
+        elog_beta = elog_beta_columns(lam.columns(columns, p.eta), row_sums)
         gamma0 = torch.as_tensor(
             self._rng.gamma(_INIT_SHAPE, 1.0 / _INIT_SHAPE, (X.shape[0], lam.shape[0])),
             dtype=DTYPE, device=self.device)
@@ -208,23 +212,24 @@ class OnlineLDA(OnlineLDABase):
         gamma = fit_gamma(X_active, word_topic, p.alpha, gamma0, p.gamma_tolerance,
                           p.max_e_steps, statistics=sstats)
         if held is not None and held.nnz:
-            self._hold_back(held, vocabulary, gamma, lam.sum(1))  # λ of the E-step
+            self._hold_back(held, vocabulary, gamma, row_sums)  # λ of the E-step
 
         self.n_updates_ += 1
         self.n_docs_seen_ += X.shape[0]
         rho = learning_rate(self.n_updates_, p.tau0, p.kappa)
         corpus_size = p.total_docs if p.total_docs is not None else self.n_docs_seen_
-        lam = lam.mul_(1.0 - rho).add_(rho * p.eta)  # λ is ours alone: update it in place
-        lam.index_add_(1, torch.as_tensor(columns, device=self.device), sstats,
-                       alpha=rho * corpus_size / max(X.shape[0], 1))
-        self._lambda = lam
+        lam.decay(rho, p.eta)
+        lam.add(torch.as_tensor(columns, device=self.device), sstats,
+                rho * corpus_size / max(X.shape[0], 1))
         self._usage = self._usage + sstats.sum(1)
 
     def nightly_update(self, X: Any, vocabulary: Any) -> NightSummary:
-        """One night (DESIGN §11): add ``topics_added_per_night`` topics, learn X, prune.
+        """One night (DESIGN §11): add ``topics_added_per_night`` topics, learn X, prune, retire.
 
         Adding first gives the new topics the night's documents to take; pruning last measures
-        every topic's share of use over the same night.
+        every topic's share of use over the same night; retiring (`retire`) keeps λ's width to
+        the codewords that still carry mass, and the low-pass filter forgets the codewords it
+        has held back for ``pending_nights`` nights without seeing them again.
 
         Parameters
         ----------
@@ -237,12 +242,17 @@ class OnlineLDA(OnlineLDABase):
         """
         self._check_fitted()
         n_codewords = self.n_codewords
+        self.n_nights_ += 1
         added = self.add_topics(self.params.topics_added_per_night)
         self.partial_fit(X, vocabulary)
         removed = self.prune()
+        n_new = self.n_codewords - n_codewords
+        retired = self.retire()
+        forgotten = (self._pending.forget(self.n_nights_ - self.params.pending_nights + 1)
+                     if self.params.pending_nights else np.zeros(0, np.int64))
         return NightSummary(added=added, removed=removed, n_docs=int(X.shape[0]),
-                            n_new_codewords=self.n_codewords - n_codewords,
-                            n_pending=self.n_pending)
+                            n_new_codewords=n_new, n_pending=self.n_pending,
+                            n_retired=int(retired.size), n_forgotten=int(forgotten.size))
 
     # -- topics ------------------------------------------------------------------------------
 
@@ -283,12 +293,12 @@ class OnlineLDA(OnlineLDABase):
         eta, n_codewords = self.params.eta, lam.shape[1]
         level = eta
         if self.params.new_topic_mass > 0 and lam.shape[0] and n_codewords:
-            mass = max(float((lam.sum(1) - eta * n_codewords).mean()), 0.0)
+            mass = max(float((lam.row_sums() - eta * n_codewords).mean()), 0.0)
             level += self.params.new_topic_mass * mass / n_codewords
         noise = self._rng.gamma(_NEW_TOPIC_SHAPE, 1.0 / _NEW_TOPIC_SHAPE, (n, n_codewords))
         rows = torch.as_tensor(noise, dtype=DTYPE, device=self.device) * level
         ids = np.arange(self._next_topic_id, self._next_topic_id + n, dtype=np.int64)
-        self._lambda = torch.cat([lam, rows], dim=0)
+        lam.append_rows(rows)
         self._usage = torch.cat([self._usage, torch.zeros(n, dtype=DTYPE, device=self.device)])
         self._topic_ids = np.concatenate([self._topic_ids, ids])
         self._pending.add_topics(n)
@@ -318,7 +328,7 @@ class OnlineLDA(OnlineLDABase):
         keep[int(np.argmax(share))] = True
         removed = self._topic_ids[~keep]
         keep_t = torch.as_tensor(keep, device=self.device)
-        self._lambda = lam[keep_t]
+        lam.keep_rows(keep_t)
         self._topic_ids = self._topic_ids[keep]
         self._pending.keep_topics(keep)
         self._usage = torch.zeros(int(keep.sum()), dtype=DTYPE, device=self.device)
@@ -326,6 +336,32 @@ class OnlineLDA(OnlineLDABase):
             logger.info("pruned topic(s) %s (share of use under %g)", removed.tolist(),
                         self.params.prune_threshold)
         return removed
+
+    def retire(self) -> np.ndarray:
+        """Drop the λ columns whose mass Σ_k (λ_kw - η) is under ``params.retire_below``.
+
+        Every update decays λ towards η, so a codeword no document brings again fades back to
+        the prior, where it is as a codeword the model has never seen (`transform` leaves
+        those out, `perplexity` scores them at η); keeping its column would only widen λ
+        night after night. A retired codeword that comes back is a new one: it passes the
+        low-pass filter again and starts at η. Reads λ whole, once a night.
+
+        Returns
+        -------
+        ndarray, int64
+            The retired codeword ids.
+        """
+        lam = self._check_fitted()
+        if self.params.retire_below <= 0 or not lam.shape[1]:
+            return np.zeros(0, dtype=np.int64)
+        keep = (lam.column_excess(self.params.eta) >= self.params.retire_below).cpu().numpy()
+        retired = self._codebook.ids[~keep]
+        if retired.size:
+            lam.keep_columns(torch.as_tensor(keep, device=self.device))
+            self._codebook = Codebook(self._codebook.ids[keep])
+            logger.info("retired %d codeword(s) whose mass fell under %g", retired.size,
+                        self.params.retire_below)
+        return retired
 
     # -- inference ---------------------------------------------------------------------------
 
@@ -340,7 +376,9 @@ class OnlineLDA(OnlineLDABase):
             X = split_columns(X, self._codebook.columns(vocabulary) >= 0)[0]
         X_active, active = active_columns(X)
         columns = self._codebook.columns(vocabulary[active])
-        return X_active, columns_elog_beta(self._check_fitted(), columns, self.params.eta)
+        lam = self._check_fitted()
+        return X_active, elog_beta_columns(lam.columns(columns, self.params.eta),
+                                           lam.row_sums())
 
     def _fit_gamma(self, X: Any, vocabulary: Any, whom: str, known_only: bool = True
                    ) -> tuple[sp.csr_matrix, torch.Tensor, torch.Tensor]:
@@ -397,4 +435,4 @@ class OnlineLDA(OnlineLDABase):
         Columns follow `vocabulary_`, rows `topic_ids_`.
         """
         lam = self._check_fitted()
-        return (lam / lam.sum(1, keepdim=True)).cpu().numpy()
+        return (lam.dense() / lam.row_sums()[:, None]).cpu().numpy()

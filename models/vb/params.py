@@ -59,6 +59,14 @@ class VBParams:
         f of the online low-pass filter (`models.vb.low_pass`): a codeword enters the vocabulary
         once it has been seen in at least this many documents over every call so far, and is
         held back until then (>= 1; 1, the default: every codeword with a token enters).
+    retire_below : float
+        `OnlineLDA.retire`, at the end of each night, drops the codewords whose mass in λ,
+        Σ_k (λ_kw - η) (expected tokens), has decayed under this (>= 0; 0, the default: every
+        codeword stays, as the paper's). A retired codeword that comes back is a new one.
+    pending_nights : int
+        `OnlineLDA.nightly_update` forgets a codeword the low-pass filter holds back once this
+        many nights have passed without a document bringing it (>= 0; 0, the default: held back
+        for ever).
     n_topics : int
         Topic count of a model that is not seeded from Gibbs counts (the paper: the number of key
         objects). A seeded model takes its count from the seed.
@@ -86,6 +94,8 @@ class VBParams:
     topics_added_per_night: int = 1
     new_topic_mass: float = 0.1
     min_documents: int = 1
+    retire_below: float = 0.0
+    pending_nights: int = 0
     n_topics: int = 12
     total_docs: int | None = None
     seed: int = 0
@@ -106,10 +116,14 @@ class VBParams:
         if not (isinstance(self.new_topic_mass, int | float) and math.isfinite(self.new_topic_mass)
                 and self.new_topic_mass >= 0):
             raise VBParamsError("new_topic_mass", self.new_topic_mass, "a finite number >= 0")
+        if not (isinstance(self.retire_below, int | float) and math.isfinite(self.retire_below)
+                and self.retire_below >= 0):
+            raise VBParamsError("retire_below", self.retire_below, "a finite number >= 0")
         if not (isinstance(self.prune_threshold, int | float) and 0 <= self.prune_threshold < 1):
             raise VBParamsError("prune_threshold", self.prune_threshold, "in [0, 1)")
         for name, low in (("batch_size", 1), ("max_e_steps", 1), ("n_topics", 1),
-                          ("topics_added_per_night", 0), ("min_documents", 1), ("seed", 0)):
+                          ("topics_added_per_night", 0), ("min_documents", 1), ("seed", 0),
+                          ("pending_nights", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise VBParamsError(name, value, f"an integer >= {low}")
@@ -127,11 +141,13 @@ class VBParams:
 @dataclass(frozen=True)
 class NightSummary:
     """What `OnlineLDA.nightly_update` did: topic ids added and removed, documents learned,
-    codewords that entered the vocabulary, and codewords the low-pass filter holds back after
-    the night."""
+    codewords that entered the vocabulary and that were retired, codewords the low-pass filter
+    holds back after the night and those it forgot."""
 
     added: np.ndarray
     removed: np.ndarray
     n_docs: int
     n_new_codewords: int
     n_pending: int = 0
+    n_retired: int = 0
+    n_forgotten: int = 0

@@ -3,9 +3,14 @@
 A state is a plain dict (see `OnlineLDA.state_dict`)::
 
     {
-        "format": "awh.models.vb/2",
+        "format": "awh.models.vb/3",
         "params": {...},              # VBParams as a dict of plain values
-        "lambda": ndarray (n_topics, n_codewords) float64,   # λ, topic-word variational Dirichlet
+        # λ, the topic-word variational Dirichlet, as lambda_scale · lambda + lambda_offset
+        # (`models.vb.lazy_lambda`):
+        "lambda": ndarray (n_topics, n_codewords) float64,
+        "lambda_row_sums": ndarray (n_topics,) float64,     # Σ_w lambda_kw, as kept
+        "lambda_scale": float,
+        "lambda_offset": float,
         "vocabulary": ndarray (n_codewords,) int64,          # codeword id of each λ column
         "topic_ids": ndarray (n_topics,) int64,              # stable id of each λ row
         "usage": ndarray (n_topics,) float64,                # expected tokens since the last prune
@@ -14,19 +19,24 @@ A state is a plain dict (see `OnlineLDA.state_dict`)::
         "pending_doc_freq": ndarray (n_pending,) int64,      # documents seen in so far
         "pending_tokens": ndarray (n_pending,) float64,      # tokens so far
         "pending_statistics": ndarray (n_topics, n_pending) float64,  # held-back Σ_d n_dw φ_dwk
+        "pending_last_night": ndarray (n_pending,) int64,    # the night each was last seen on
         "n_updates": int,             # t, the mini-batch updates done so far
         "n_docs_seen": int,           # documents the model has learned from (seed included)
+        "n_nights": int,              # nights learned (the seed's is night 0)
         "next_topic_id": int,         # the id the next added topic gets (ids are never reused)
         "rng_state": {...},           # numpy PCG64 bit-generator state (plain ints)
     }
 
-On disk it is one uncompressed ``.npz`` file holding the arrays under their names and
+On disk it is one compressed ``.npz`` file holding the arrays under their names and
 everything else as a JSON string under ``meta``. It loads with ``numpy.load(allow_pickle=False)``
-and needs neither torch nor this package to read. A state of the first format,
+and needs neither torch nor this package to read: λ is ``lambda_scale * lambda +
+lambda_offset``. States of formats 1 and 2 saved λ itself (read with scale 1, offset 0, the
+row sums summed afresh) and no night counts (read as night 0). A state of the first format,
 ``awh.models.vb/1`` (written before the low-pass filter), has no pending arrays and reads as one
 that holds nothing back; its params lack ``min_documents``, which then takes its default, 1 (no
 filter), so that an older warehouse goes on as it was built. Likewise, params that lack
-``new_topic_mass`` (saved before it) read as 0, topics added at the prior.
+``new_topic_mass`` (saved before it) read as 0, topics added at the prior, and params that
+lack ``retire_below`` as 0, every codeword kept.
 """
 
 from __future__ import annotations
@@ -40,7 +50,8 @@ import numpy as np
 
 from models.errors import ModelError
 
-STATE_FORMAT = "awh.models.vb/2"
+STATE_FORMAT = "awh.models.vb/3"
+_FORMAT_2 = "awh.models.vb/2"
 _FORMAT_1 = "awh.models.vb/1"
 ARRAY_KEYS = ("lambda", "vocabulary", "topic_ids", "usage")
 """The arrays of every format (what ``awh check --quick`` looks for)."""
@@ -48,7 +59,10 @@ PENDING_KEYS = ("pending_ids", "pending_doc_freq", "pending_tokens", "pending_st
 """The arrays format 2 adds."""
 _ARRAY_DTYPES = {"lambda": np.float64, "vocabulary": np.int64, "topic_ids": np.int64,
                  "usage": np.float64, "pending_ids": np.int64, "pending_doc_freq": np.int64,
-                 "pending_tokens": np.float64, "pending_statistics": np.float64}
+                 "pending_tokens": np.float64, "pending_statistics": np.float64,
+                 "lambda_row_sums": np.float64, "pending_last_night": np.int64}
+_FORMAT_2_KEYS = tuple(k for k in _ARRAY_DTYPES
+                       if k not in ("lambda_row_sums", "pending_last_night"))
 
 
 class BadStateError(ModelError):
@@ -62,7 +76,7 @@ class BadStateError(ModelError):
 
 
 def write_state(state: dict[str, Any], target: str | os.PathLike[str] | IO[bytes]) -> None:
-    """Write a state dict as one ``.npz`` file (arrays + a JSON ``meta`` string).
+    """Write a state dict as one compressed ``.npz`` file (arrays + a JSON ``meta`` string).
 
     Parameters
     ----------
@@ -75,7 +89,9 @@ def write_state(state: dict[str, Any], target: str | os.PathLike[str] | IO[bytes
     meta = {key: value for key, value in state.items() if key not in _ARRAY_DTYPES}
     arrays = {key: np.ascontiguousarray(state[key], dtype=dtype)
               for key, dtype in _ARRAY_DTYPES.items()}
-    np.savez(target, meta=np.array(json.dumps(meta)), **arrays)
+    # Deflated: the held-back arrays, most of a state, shrink to about 40 % (a demo week's
+    # last snapshot: 3.4 MB, 1.3 MB), and zlib writes the same bytes for the same arrays.
+    np.savez_compressed(target, meta=np.array(json.dumps(meta)), **arrays)
 
 
 def read_state(source: str | os.PathLike[str] | IO[bytes]) -> dict[str, Any]:
@@ -97,7 +113,8 @@ def read_state(source: str | os.PathLike[str] | IO[bytes]) -> dict[str, Any]:
             if missing:
                 raise BadStateError(source, f"missing {missing!r}")
             meta = json.loads(str(archive["meta"]))
-            keys = _ARRAY_DTYPES if meta.get("format") == STATE_FORMAT else ARRAY_KEYS
+            keys = {STATE_FORMAT: tuple(_ARRAY_DTYPES), _FORMAT_2: _FORMAT_2_KEYS}.get(
+                meta.get("format"), ARRAY_KEYS)
             missing = [key for key in keys if key not in archive.files]
             if missing:
                 raise BadStateError(source, f"missing {missing!r}")
@@ -105,13 +122,13 @@ def read_state(source: str | os.PathLike[str] | IO[bytes]) -> dict[str, Any]:
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
         # BadZipFile: a member cut short or changed (its CRC-32 no longer matches).
         raise BadStateError(source, f"not a readable .npz file ({err})") from err
-    if meta.get("format") not in (STATE_FORMAT, _FORMAT_1):
+    if meta.get("format") not in (STATE_FORMAT, _FORMAT_2, _FORMAT_1):
         raise BadStateError(source, f"format {meta.get('format')!r}, expected {STATE_FORMAT!r}")
     if meta["format"] == _FORMAT_1:  # nothing held back (see the module docstring)
         n_topics = arrays["lambda"].shape[0] if arrays["lambda"].ndim == 2 else 0
         arrays |= {"pending_ids": np.zeros(0, np.int64), "pending_doc_freq": np.zeros(0, np.int64),
                    "pending_tokens": np.zeros(0), "pending_statistics": np.zeros((n_topics, 0))}
-        meta["format"] = STATE_FORMAT
+    meta["format"] = STATE_FORMAT  # read as λ itself: scale 1, offset 0, row sums summed
     state = dict(meta)
     for key, value in arrays.items():
         if value.dtype != _ARRAY_DTYPES[key]:
@@ -137,4 +154,8 @@ def shape_problem(state: dict[str, Any]) -> str | None:
             or np.shape(state["pending_tokens"]) != n_pending
             or np.shape(state["pending_statistics"]) != (n_topics, *n_pending)):
         return "the pending codewords' arrays disagree in shape with each other or with lambda"
+    if "lambda_row_sums" in state and np.shape(state["lambda_row_sums"]) != (n_topics,):
+        return "lambda_row_sums disagrees in shape with lambda"
+    if "pending_last_night" in state and np.shape(state["pending_last_night"]) != n_pending:
+        return "pending_last_night disagrees in shape with pending_ids"
     return None

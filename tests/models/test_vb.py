@@ -210,14 +210,16 @@ def test_transform_and_perplexity_do_not_change_the_model() -> None:
     model = OnlineLDA(cpu_params(n_topics=3, seed=0))
     X = sp.csr_matrix(np.array([[1.0, 2.0], [0.0, 4.0]]))
     model.partial_fit(X, np.array([1, 2]))
-    state = model.state_dict()
+    state, lam = model.state_dict(), model.lambda_
     unseen = sp.csr_matrix(np.array([[1.0, 5.0]]))
     proportions = model.transform(unseen, np.array([2, 99]))
     assert proportions.shape == (1, 3)
     np.testing.assert_allclose(proportions.sum(1), 1.0)
     assert np.isfinite(model.perplexity(unseen, np.array([2, 99])))
     assert model.n_codewords == 2
-    np.testing.assert_array_equal(model.lambda_, state["lambda"])
+    np.testing.assert_array_equal(model.lambda_, lam)
+    for key in ("lambda", "lambda_row_sums", "lambda_scale", "lambda_offset"):
+        np.testing.assert_array_equal(model.state_dict()[key], state[key])
 
 
 def test_one_call_equals_successive_mini_batches(
@@ -299,9 +301,10 @@ def test_save_and_load_give_the_same_next_update(
     assert model.n_updates_ == reloaded.n_updates_ and model.n_docs_seen_ == reloaded.n_docs_seen_
 
     with np.load(path, allow_pickle=False) as archive:  # plain: numpy alone reads it
-        assert set(archive.files) == {"meta", "lambda", "vocabulary", "topic_ids", "usage",
-                                      "pending_ids", "pending_doc_freq", "pending_tokens",
-                                      "pending_statistics"}
+        assert set(archive.files) == {"meta", "lambda", "lambda_row_sums", "vocabulary",
+                                      "topic_ids", "usage", "pending_ids", "pending_doc_freq",
+                                      "pending_tokens", "pending_statistics",
+                                      "pending_last_night"}
         assert archive["vocabulary"].dtype == np.int64
         assert STATE_FORMAT in str(archive["meta"])
 

@@ -144,10 +144,10 @@ def test_proportions_use_only_the_codewords_the_model_holds() -> None:
 def test_a_state_of_the_first_format_loads_with_nothing_held_back(tmp_path) -> None:
     rng = np.random.default_rng(6)
     model = seeded(rng, rare_in=0, min_documents=1)
-    state = model.state_dict()
+    state = model.state_dict() | {"lambda": model.lambda_}  # the first format saved λ itself
     meta = {key: value for key, value in state.items()
-            if key not in ("lambda", "vocabulary", "topic_ids", "usage")
-            and not key.startswith("pending_")}
+            if key not in ("vocabulary", "topic_ids", "usage")
+            and not key.startswith(("pending_", "lambda"))}
     meta["format"] = "awh.models.vb/1"
     del meta["params"]["min_documents"]
     path = tmp_path / "old.npz"
@@ -175,3 +175,27 @@ def test_split_columns_partitions_the_counts() -> None:
     np.testing.assert_array_equal((keep + rest).toarray(), X.toarray())
     np.testing.assert_array_equal(keep.toarray()[:, 1:], 0)
     np.testing.assert_array_equal(rest.toarray()[:, 0], 0)
+
+
+def test_codewords_held_back_too_long_are_forgotten_and_the_rest_kept() -> None:
+    model = OnlineLDA(VBParams(n_topics=2, batch_size=5, device="cpu", seed=1, min_documents=3,
+                               pending_nights=4))
+    common = np.arange(10, dtype=np.int64)
+    rng = np.random.default_rng(7)
+    model.partial_fit(sp.csr_matrix(rng.poisson(2.0, (6, 10)).astype(float) + 1), common)
+
+    def night(extra: list[int]) -> object:
+        X = np.hstack([rng.poisson(2.0, (6, 10)) + 1.0, np.zeros((6, len(extra)))])
+        X[0, 10:] = 1.0  # each extra codeword in one document: held back
+        return model.nightly_update(sp.csr_matrix(X),
+                                    np.concatenate([common, np.array(extra, np.int64)]))
+
+    night([100, 101])                       # night 1: both held back (one document, f = 3)
+    for extra in ([], [], [101]):           # nights 2-4: 101 seen again on night 4, 100 not
+        assert night(extra).n_forgotten == 0
+    assert model.pending_.ids.tolist() == [100, 101]
+    summary = night([])                     # night 5: 100 unseen for 4 nights
+    assert summary.n_forgotten == 1 and model.n_nights_ == 5
+    pending = model.pending_
+    assert pending.ids.tolist() == [101] and pending.last_night.tolist() == [4]
+    assert pending.doc_freq.tolist() == [2] and pending.tokens.tolist() == [2.0]
