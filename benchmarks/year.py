@@ -240,22 +240,28 @@ def _print_goals(warehouse: Warehouse, figures: list[dict[str, float]]) -> None:
     if len(synthetic) < 10:
         print("(ratios need at least 10 synthetic nights)")
         return
-    head, tail = synthetic[:5], synthetic[-5:]
-    last = SIMULATED + len(synthetic)
-    print(f"median of nights {last - 4}-{last} / nights {SIMULATED + 1}-{SIMULATED + 5} "
-          f"(goal: at most {GOALS['time']} in time and in memory)")
-    for stage in STAGES:
-        ratios = []
-        for what in ("s", "MiB"):
-            key = f"{stage} {what}"
-            first = statistics.median(r[key] for r in head)
-            ratios.append(statistics.median(r[key] for r in tail) / first if first else
-                          float("nan"))
-        print(f"  {stage:<11} time {ratios[0]:.2f}  peak memory {ratios[1]:.2f}")
+    last = len(figures)
+    tail = figures[-5:]
+    # The held-back codewords fill their window (vb.pending_nights, 30) over the first month,
+    # by design: compare with the first synthetic nights, and with the first after the window.
+    references = [(SIMULATED, "the first synthetic nights")]
+    if last >= 30 + 15:
+        references.append((30 + 5, "the first nights after the held-back window filled"))
+    for start, what in references:
+        head = figures[start:start + 5]
+        print(f"median of nights {last - 4}-{last} / nights {start + 1}-{start + 5}, {what} "
+              f"(goal: at most {GOALS['time']} in time and in memory)")
+        for stage in STAGES:
+            ratios = []
+            for unit in ("s", "MiB"):
+                key = f"{stage} {unit}"
+                first = statistics.median(r[key] for r in head)
+                ratios.append(statistics.median(r[key] for r in tail) / first if first else
+                              float("nan"))
+            print(f"  {stage:<11} time {ratios[0]:.2f}  peak memory {ratios[1]:.2f}")
     total = sum(p.stat().st_size for p in (warehouse.root / "models").rglob("*") if p.is_file())
-    per_night = total / len(figures)
-    print(f"snapshots: {total / 1e9:.2f} GB for {len(figures)} nights, "
-          f"{per_night * 365 / 1e9:.2f} GB a year at this rate (goal: at most "
+    print(f"snapshots (every night kept whole): {total / 1e9:.2f} GB for {last} nights, "
+          f"{total / last * 365 / 1e9:.2f} GB a year at this rate (goal: at most "
           f"{GOALS['snapshots_gb']} GB)")
     print(json.dumps({"last": figures[-1]}, default=float))
 

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
+import pyarrow.parquet as pq
 import torch
 
 from models.corpus import Corpus, build_corpus
@@ -52,6 +53,8 @@ log = logging.getLogger(__name__)
 MODEL = "vb"
 STATE_FILE = "state.npz"
 STALE_FILE = "STALE"
+TEXTS_FILE = "codewords.parquet"
+"""Beside a snapshot: the texts of its vocabulary, for the next night's topic names."""
 TOP_WORDS = 200
 
 
@@ -145,16 +148,49 @@ def _whole_corpus(warehouse: Warehouse, date: dt.date) -> Corpus:
                         documents=doc_ids)
 
 
-def _codeword_texts(warehouse: Warehouse, ids: np.ndarray) -> dict[int, str]:
-    """The texts of codewords ``ids`` (only those: the codebook grows every night)."""
-    wanted = pa.array(np.unique(ids), pa.int64())
+def _codeword_texts(warehouse: Warehouse, date: dt.date, ids: np.ndarray) -> dict[int, str]:
+    """The texts of codewords ``ids`` (the model's vocabulary after night ``date``).
+
+    Most of them were in last night's vocabulary, whose texts its snapshot folder keeps
+    (``TEXTS_FILE``); the others entered tonight, so they were first seen recently, and the
+    codebook's partitions are read from ``date`` backwards until every one is found. The
+    codebook gains a partition every night: reading it whole would grow with the history.
+    """
+    wanted = np.unique(ids)
     texts: dict[int, str] = {}
-    for day in warehouse.partitions("codebook"):
+    earlier = snapshot_dir(warehouse, date - dt.timedelta(days=1)) / TEXTS_FILE
+    if earlier.is_file():
+        try:
+            known = pq.read_table(earlier)
+        except (OSError, pa.ArrowInvalid):  # a damaged cache: the codebook has every text
+            log.warning("cannot read %s; reading the codebook instead", earlier)
+        else:
+            known = known.filter(pc.is_in(known["codeword_id"], value_set=pa.array(wanted)))
+            texts.update(zip(known["codeword_id"].to_pylist(), known["text"].to_pylist(),
+                             strict=True))
+    missing = pa.array(np.setdiff1d(wanted, np.fromiter(texts, np.int64, len(texts))))
+    for day in reversed([d for d in warehouse.partitions("codebook") if d <= date]):
+        if not len(missing):
+            break
         table = warehouse.read_partition("codebook", day, ["codeword_id", "text"])
-        table = table.filter(pc.is_in(table["codeword_id"], value_set=wanted))
+        table = table.filter(pc.is_in(table["codeword_id"], value_set=missing))
         texts.update(zip(table["codeword_id"].to_pylist(), table["text"].to_pylist(),
                          strict=True))
+        missing = pc.filter(missing, pc.invert(pc.is_in(missing, value_set=table["codeword_id"])))
     return texts
+
+
+def _save_texts(warehouse: Warehouse, date: dt.date, texts: dict[int, str],
+                ids: np.ndarray) -> None:
+    """Keep the texts of the vocabulary ``ids`` beside night ``date``'s snapshot."""
+    table = pa.table({"codeword_id": pa.array(ids, pa.int64()),
+                      "text": pa.array([texts.get(int(i), "") for i in ids], pa.string())})
+
+    def write(tmp: Path) -> None:
+        pq.write_table(table, tmp, compression="zstd")
+
+    with reported_writes(snapshot_dir(warehouse, date) / TEXTS_FILE):
+        atomic_write_with(snapshot_dir(warehouse, date) / TEXTS_FILE, write)
 
 
 def _load(warehouse: Warehouse, config: Config, date: dt.date) -> OnlineLDA | None:
@@ -291,7 +327,8 @@ def _run_model(run: StageRun, config: Config, date: dt.date) -> ModelSummary:
     topic_word = model.topic_word()
     topic_ids = model.topic_ids_
     tops = np.argsort(-topic_word, axis=1, kind="stable")[:, :TOP_WORDS]
-    texts = _codeword_texts(warehouse, vocabulary[tops.ravel()])
+    texts = _codeword_texts(warehouse, date, vocabulary)
+    _save_texts(warehouse, date, texts, vocabulary)
     names, word_rows = {}, []
     for k, topic in enumerate(topic_ids.tolist()):
         top = tops[k]

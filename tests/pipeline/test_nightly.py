@@ -10,8 +10,12 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
+from pipeline.model import TEXTS_FILE
+from warehouse.catalog import query
 from warehouse.lake import Warehouse
 
 from ..conftest import PROJECT_ROOT, run_awh
@@ -41,6 +45,20 @@ def test_nights_write_snapshots_and_activities(three_nights: Warehouse) -> None:
     runs = run_awh("sql", "SELECT count(*) AS n FROM model_runs WHERE model_kind = 'vb'",
                    "--format", "csv", warehouse=wh.root, check=True).stdout.split()
     assert runs[-1] == "3"
+
+
+def test_each_snapshot_keeps_its_vocabularys_texts(three_nights: Warehouse) -> None:
+    # The next night names its topics from them, and reads only the codebook's newest
+    # partitions for the codewords that entered since.
+    codebook = {r["codeword_id"]: r["text"] for r in
+                query(three_nights, "SELECT codeword_id, text FROM codebook").to_pylist()}
+    for k in range(3):
+        folder = three_nights.models_dir / "vb" / f"date={_day(k)}"
+        texts = pq.read_table(folder / TEXTS_FILE).to_pylist()
+        with np.load(folder / "state.npz") as state:
+            vocabulary = state["vocabulary"].tolist()
+        assert [r["codeword_id"] for r in texts] == vocabulary
+        assert all(r["text"] == codebook[r["codeword_id"]] and r["text"] for r in texts)
 
 
 def test_rerun_is_identical_and_marks_later_nights_stale(three_nights: Warehouse) -> None:
