@@ -13,12 +13,15 @@ from pipeline.executor import ExecutorSpec
 def executor_options(command):
     """``--executor``, ``--scheduler`` and ``--workers``, for the commands that fan out."""
     command = click.option("--scheduler", metavar="ADDRESS", default=None,
-                           help="Dask scheduler address (default: a local cluster).")(command)
+                           help="Address of a `dask scheduler` (tcp://HOST:PORT), whose "
+                                "workers see the warehouse and the logs at the same paths "
+                                "(default: a local cluster).")(command)
     command = click.option("--executor", "executor_kind", type=click.Choice(["local", "dask"]),
                            default="local", show_default=True,
                            help="Where per-source and per-document work runs.")(command)
     return click.option("--workers", "-j", type=click.IntRange(min=0), default=0,
-                        help="Worker processes (0: one per core).")(command)
+                        help="Worker processes (0: one per core; with --scheduler, the "
+                             "cluster's workers).")(command)
 
 
 def quiet_period_option(command):

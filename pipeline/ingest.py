@@ -4,8 +4,9 @@ First the arrival rules (:mod:`ingest.arrivals`): a temporary name, or a source 
 changed less than ``ingest.quiet_period_s`` ago, is left *waiting* for a later run, unread.
 The others are hashed, so that a source already in ``raw_files`` (the same bytes under any
 name) is skipped, and two copies handed over in one run are read once. Each remaining source is
-read and written by one worker process (:func:`ingest_source`); a source whose files moved
-between the stat before hashing and the one after reading is discarded and waits too.
+read and written by one worker process (:func:`ingest_source`; small sources go several to a
+task); a source whose files moved between the stat before hashing and the one after reading is
+discarded and waits too.
 
 A source at a path that ``raw_files`` holds with other content (the file grew, was completed,
 or was replaced) *supersedes* the old one: the old file_id's rows leave every bronze table.
@@ -26,7 +27,7 @@ from ingest.api import IngestOptions
 from ingest.arrivals import FileStat, quiet_wait_reason, stat_files
 from ingest.sources import Source, file_id_of, find_sources
 from pipeline.config import Config
-from pipeline.executor import Executor, ExecutorSpec, open_executor
+from pipeline.executor import Executor, ExecutorSpec, imap_batched, open_executor
 from pipeline.ingest_worker import (
     IngestTask,
     SourceOutcome,
@@ -47,6 +48,14 @@ log = logging.getLogger(__name__)
 
 STATUSES = ("ok", "partial", "failed", "skipped", "waiting")
 """Every status a :class:`SourceOutcome` can have, in the order the summary lists them."""
+
+INGEST_S_PER_SOURCE = 0.02
+INGEST_S_PER_MB = 0.07
+HASH_S_PER_SOURCE = 0.001
+HASH_S_PER_MB = 0.002
+"""Seconds to read and write a source (one core, simulated MCAP: 20 ms for a split recording
+of 150 kB, about 1 s for a whole day's 14 MB), and to hash one; only how sources are batched
+into tasks depends on them."""
 
 
 @dataclass
@@ -105,7 +114,8 @@ def _hashes(pool: Executor, sources: list[Source], keys: list[str],
     cached = [remembered.get(s, k) if remembered else None
               for s, k in zip(sources, keys, strict=True)]
     unknown = [s for s, sha in zip(sources, cached, strict=True) if sha is None]
-    fresh = iter(pool.imap(_hash_task, unknown))
+    fresh = iter(imap_batched(pool, _hash_task, unknown, [
+        HASH_S_PER_SOURCE + HASH_S_PER_MB * s.size() / 1e6 for s in unknown]))
     return [(sha, source.size()) if sha is not None else next(fresh)
             for source, sha in zip(sources, cached, strict=True)]
 
@@ -175,11 +185,18 @@ def run_ingest(run: StageRun, config: Config, paths: list[Path],
     return summary
 
 
+def ingest_seconds(task: IngestTask) -> float:
+    """Estimated seconds :func:`ingest_source` takes on ``task``, from its files' sizes."""
+    return INGEST_S_PER_SOURCE + INGEST_S_PER_MB * sum(s.size for s in task.stats) / 1e6
+
+
 def _run_tasks(run: StageRun, pool: Executor, tasks: list[IngestTask], summary: IngestSummary,
                remembered: SourceHashes) -> None:
+    """Ingest ``tasks`` on ``pool``, several small sources to a task; record the outcomes."""
     done_bytes = 0
+    outcomes = imap_batched(pool, ingest_source, tasks, [ingest_seconds(t) for t in tasks])
     with StageProgress("ingest", len(tasks), "sources") as progress:
-        for task, outcome in zip(tasks, pool.imap(ingest_source, tasks), strict=True):
+        for task, outcome in zip(tasks, outcomes, strict=True):
             summary.outcomes.append(outcome)
             if outcome.status == "waiting":
                 # Hashed while it changed: that hash belongs to no content that stays.

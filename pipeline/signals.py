@@ -115,7 +115,7 @@ def stop_on_signals() -> Iterator[None]:
             signal.signal(signum, handler)
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """Ask Linux to SIGKILL this process when its parent dies (elsewhere, do nothing)."""
     if not sys.platform.startswith("linux"):
         return
@@ -135,7 +135,7 @@ def quiet_worker(parent_pid: int) -> None:
     """
     for signum in (signal.SIGINT, *STOP_SIGNALS):
         signal.signal(signum, signal.SIG_IGN)
-    _die_with_parent()
+    die_with_parent()
     if os.getppid() != parent_pid:
         # The parent died before the request above was made.
         os._exit(1)

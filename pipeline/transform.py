@@ -20,7 +20,7 @@ import pyarrow as pa
 
 from pipeline.config import Config, graph_path_params, qsr_params
 from pipeline.day_inputs import place_day
-from pipeline.executor import ExecutorSpec, open_executor
+from pipeline.executor import ExecutorSpec, imap_batched, open_executor
 from pipeline.late_data import clear_stale
 from pipeline.objects import key_objects_for
 from pipeline.progress import StageProgress
@@ -36,6 +36,11 @@ from warehouse.ledger import fingerprint
 from warehouse.tables import JOINT_NAMES, TABLES
 
 log = logging.getLogger(__name__)
+
+ENCODE_S_PER_OBSERVATION = 0.015
+ENCODE_S_PER_FRAME = 3.5e-5
+"""Seconds to encode an observation, and each of its frames (one core, the simulated default
+days: 20 ms for a typical one); only how observations are batched into tasks depends on them."""
 
 
 @dataclass
@@ -159,12 +164,17 @@ def encode_observation(task: ObservationTask) -> list[tuple[Document, IntervalTa
     return encoded
 
 
+def encode_seconds(task: ObservationTask) -> float:
+    """Estimated seconds :func:`encode_observation` takes on ``task``."""
+    return ENCODE_S_PER_OBSERVATION + ENCODE_S_PER_FRAME * len(task.stamps_ns)
+
+
 def run_transform(run: StageRun, config: Config, date: dt.date,
                   executor: ExecutorSpec | None = None) -> TransformSummary:
     """Compute and write every silver partition of ``date``.
 
-    Observations are encoded on ``executor`` (default: serial); the partitions do not depend
-    on which executor ran.
+    Observations are encoded on ``executor`` (default: serial), several to a task; the
+    partitions do not depend on which executor ran, nor on how observations were batched.
     """
     warehouse = run.warehouse
     summary = TransformSummary(date)
@@ -191,7 +201,9 @@ def run_transform(run: StageRun, config: Config, date: dt.date,
     codebook: dict[int, tuple[str, int]] = {}
     with StageProgress(f"transform {date}", len(tasks), "observations") as progress, \
             open_executor(executor or ExecutorSpec(workers=1), tasks=len(tasks)) as pool:
-        for task, encoded in zip(tasks, pool.imap(encode_observation, tasks), strict=True):
+        encodings = imap_batched(pool, encode_observation, tasks,
+                                 [encode_seconds(task) for task in tasks])
+        for task, encoded in zip(tasks, encodings, strict=True):
             for doc, table, words in encoded:
                 documents.append(_document_row(doc, task.stamps_ns))
                 n = len(table)

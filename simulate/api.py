@@ -84,7 +84,8 @@ class SimulationParams:
     format : str
         ``mcap``, ``rosbag2``, ``rosbag1`` or ``leeds``.
     robots : int
-        Robots observing the same kitchen.
+        Robots observing the same kitchen (1 to 16: a fleet; robot k starts its round at
+        waypoint k, so beyond the waypoints they double up).
     people_per_day : int
         Visitors per day (a chat brings one more).
     waypoints : int
@@ -137,7 +138,7 @@ class SimulationParams:
     def __post_init__(self) -> None:
         checks = (
             ("days", 1 <= self.days <= 366, "between 1 and 366"),
-            ("robots", 1 <= self.robots <= 8, "between 1 and 8"),
+            ("robots", 1 <= self.robots <= 16, "between 1 and 16"),
             ("people-per-day", 0 <= self.people_per_day <= 2000, "between 0 and 2000"),
             ("waypoints", 3 <= self.waypoints <= 6, "between 3 and 6"),
             ("frame-rate-hz", 0 < self.frame_rate_hz <= 120, "in (0, 120]"),
