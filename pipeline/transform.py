@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import datetime as dt
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pyarrow as pa
@@ -160,7 +160,9 @@ def encode_observation(task: ObservationTask) -> list[tuple[Document, IntervalTa
         index = doc.frame_index()
         table, words = encode_document(task.camera[index], task.map_xyz[index], task.objects,
                                        task.qsr, task.paths)
-        encoded.append((doc, table, words))
+        # Texts as Python strings: a fixed-width str array pickles every text at the longest's
+        # width in UTF-32, and made most of what a worker sent back (16.5 of a day's 18 MB).
+        encoded.append((doc, table, replace(words, text=words.text.astype(object))))
     return encoded
 
 
