@@ -138,7 +138,8 @@ def vb_result(days: ClipDays, filtered: Corpus, labels: NDArray, config: Config,
     params = {"kappa": v.kappa, "tau0": v.tau0, "batch_size": v.batch_size,
               "alpha": v.alpha, "eta": v.eta, "min_documents": v.min_documents,
               "new_topic_mass": v.new_topic_mass, "prune_threshold": v.prune_threshold,
-              "seed_alpha": v.seed_alpha, "seed_beta": v.seed_beta, "seed": seed,
+              "seed_alpha": v.seed_alpha, "seed_beta": v.seed_beta,
+              "retire_below": v.retire_below, "pending_nights": v.pending_nights, "seed": seed,
               "held_out": HELD_OUT, "split_seed": split.seed}
     # E[β]'s columns follow the model's own vocabulary; the rows written follow the corpus's.
     topic_word = align_columns(model.topic_word(), model.vocabulary_, days.corpus.codeword_ids)

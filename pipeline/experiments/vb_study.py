@@ -53,9 +53,9 @@ GRIDS = ("quick", "full")
 PAPER_VB: dict[str, Any] = {
     "kappa": 0.7, "tau0": 10.0, "alpha": 0.005, "eta": 0.01, "seed_alpha": 0.005,
     "seed_beta": 0.01, "prune_threshold": 0.01, "topics_added_per_night": 1,
-    "new_topic_mass": 0.0, "min_documents": 1}
+    "new_topic_mass": 0.0, "min_documents": 1, "retire_below": 0.0}
 """The paper's values of the ``[vb]`` keys the grid varies: new topics at the prior, every
-codeword learned (no filter)."""
+codeword learned (no filter) and kept."""
 ONE_AT_A_TIME: tuple[tuple[str, float], ...] = (
     ("kappa", 0.55), ("kappa", 0.7), ("kappa", 0.9), ("tau0", 1.0), ("tau0", 10.0),
     ("tau0", 64.0), ("alpha", 0.005), ("alpha", 0.05), ("alpha", 0.5), ("eta", 0.01),
@@ -65,6 +65,7 @@ ONE_AT_A_TIME: tuple[tuple[str, float], ...] = (
     ("topics_added_per_night", 0), ("topics_added_per_night", 1),
     ("new_topic_mass", 0.0), ("new_topic_mass", 0.1), ("new_topic_mass", 0.3),
     ("min_documents", 1), ("min_documents", 2), ("min_documents", 3), ("min_documents", 5),
+    ("retire_below", 0.0), ("retire_below", 0.01), ("retire_below", 0.1),
 )
 """(key, value) of the full grid's single changes; a value equal to the configured one is
 skipped."""
