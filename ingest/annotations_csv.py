@@ -11,7 +11,7 @@ import csv
 import numpy as np
 import pyarrow as pa
 
-from ingest.api import IngestOptions, SourceResult, TopicCount, finish, local_dates
+from ingest.results import IngestOptions, SourceResult, TopicCount, finish, local_dates
 from warehouse.tables import TABLES
 
 TOPIC = "ground_truth/annotations"

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from ingest.api import IngestOptions, SourceResult, TopicCount, finish, local_dates
+from ingest.results import IngestOptions, SourceResult, TopicCount, finish, local_dates
 from warehouse.tables import TABLES
 
 SKELETON_TOPIC = "leeds/skeleton"

@@ -23,8 +23,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ingest.api import IngestOptions
 from ingest.arrivals import FileStat, quiet_wait_reason, stat_files
+from ingest.results import IngestOptions
 from ingest.sources import Source, file_id_of, find_sources
 from pipeline.config import Config
 from pipeline.executor import Executor, ExecutorSpec, imap_batched, open_executor

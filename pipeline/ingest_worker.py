@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from ingest.api import IngestOptions, SourceResult, finish, read_source
+from ingest.api import read_source
 from ingest.arrivals import CHANGED_DURING_READ, FileStat, changed_during_read, stat_files
+from ingest.results import IngestOptions, SourceResult, finish
 from ingest.sources import Source, file_id_of
 from warehouse.lake import SOURCE_LEDGER, Warehouse, parse_partition_name
 

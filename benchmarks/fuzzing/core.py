@@ -134,7 +134,8 @@ def _captured(read: Callable[[], object]) -> tuple[object, str]:
 
 def read_as_ingest(path: Path) -> object:
     """``path`` found and read as ``awh ingest`` does: its one source's ``SourceResult``."""
-    from ingest.api import IngestOptions, read_source
+    from ingest.api import read_source
+    from ingest.results import IngestOptions
     from ingest.sources import find_sources
 
     found = find_sources([path])

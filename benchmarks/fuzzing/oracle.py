@@ -282,7 +282,7 @@ def _bad_dates(tables: dict[str, pa.Table], allowed: set[int]) -> list[str]:
 
 
 def violations(result: object, mutated: Reading, original: Reading, output: str) -> list[str]:
-    """Every property (module docstring) that ``result``, an ``ingest.api.SourceResult`` read
+    """Every property (module docstring) that ``result``, an ``ingest.results.SourceResult`` read
     with the default options (UTC dates), breaks, one line each; ``output`` is what was printed
     while it was read."""
     found = []

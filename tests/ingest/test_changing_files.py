@@ -18,7 +18,8 @@ import pytest
 from mcap.writer import CompressionType
 
 import ingest.mcap_reader
-from ingest.api import IngestOptions, read_source
+from ingest.api import read_source
+from ingest.results import IngestOptions
 from ingest.sources import discover
 
 from ..conftest import PROJECT_ROOT

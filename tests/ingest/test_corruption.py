@@ -11,7 +11,8 @@ import pytest
 from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 
-from ingest.api import IngestOptions, read_source
+from ingest.api import read_source
+from ingest.results import IngestOptions
 from ingest.sources import SourceFormat, discover
 from warehouse.lake import Warehouse
 

@@ -10,8 +10,9 @@ import pyarrow.compute as pc
 import pytest
 from mcap.writer import CompressionType, IndexType
 
-from ingest.api import IngestOptions, read_source
+from ingest.api import read_source
 from ingest.msgs.definitions import JOINT_NAMES
+from ingest.results import IngestOptions
 from ingest.sources import SourceFormat, discover
 
 from . import logs
