@@ -324,19 +324,21 @@ def test_a_file_copied_in_pieces_while_nights_run_is_read_once_whole(
                                "models": {"gibbs_iterations": 20}})
     writer = _copy_in_pieces(recording, path, pieces=6, pause_s=0.8, stall_s=3.0)
     statuses, nights_during_copy = [], 0
-    for _ in range(40):
-        done = not writer.is_alive()
-        nights_during_copy += not done
+    while writer.is_alive() and nights_during_copy < 40:
+        nights_during_copy += 1
         try:
             night = run_night(warehouse, config, DAY, inbox, ExecutorSpec(workers=1))
             statuses += [o.status for o in night.stages["ingest"].outcomes]
         except NightFailedError as err:
             # Until a whole observation has arrived, the day has nothing to learn from.
             assert err.stage in ("transform", "model"), err
-        if done:
-            break
         time.sleep(0.5)
     writer.join()
+    # The night after the copy, once the quiet period (1 s) has passed since its last write
+    # (on a busy machine the loop can end within it, and that night still waits): whole now.
+    time.sleep(1.5)
+    night = run_night(warehouse, config, DAY, inbox, ExecutorSpec(workers=1))
+    statuses += [o.status for o in night.stages["ingest"].outcomes]
     assert nights_during_copy >= 1 and statuses[-1] in ("ok", "skipped")
     _assert_exactly_once(warehouse, recording, path)
 
