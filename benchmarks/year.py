@@ -88,18 +88,20 @@ class Template:
         self.counts = warehouse.read_partition("codeword_counts", day)
         self.codebook = warehouse.read_partition("codebook", day)  # first seen on `day`
         self.new_ids = self.codebook["codeword_id"].to_numpy()
+        ids = self.counts["codeword_id"].to_numpy()
+        # Where each count's codeword stands among the new ones (-1: seen before that day).
+        order = np.argsort(self.new_ids)
+        position = np.searchsorted(self.new_ids[order], ids).clip(max=len(order) - 1)
+        self.new_of_count = np.where(self.new_ids[order[position]] == ids, order[position], -1)
 
     def night(self, date: dt.date, k: int) -> dict[str, pa.Table]:
         """The partitions of synthetic night ``k`` on ``date``."""
         shift = (date - self.day).days
         out = {t: _moved(table, shift, k) for t, table in self.tables.items()}
-        ids = self.counts["codeword_id"].to_numpy()
         fresh = _fresh_ids(self.new_ids, k)
-        position = np.searchsorted(np.sort(self.new_ids), ids)
-        order = np.argsort(self.new_ids)
-        is_new = np.isin(ids, self.new_ids)
-        remapped = ids.copy()
-        remapped[is_new] = fresh[order[position[is_new]]]
+        remapped = self.counts["codeword_id"].to_numpy().copy()
+        is_new = self.new_of_count >= 0
+        remapped[is_new] = fresh[self.new_of_count[is_new]]
         counts = _moved(self.counts, shift, k)
         out["codeword_counts"] = counts.set_column(
             counts.schema.get_field_index("codeword_id"), "codeword_id",
