@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import os
+import time
 import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,7 +30,11 @@ from warehouse.sandbox import OutsideTheWarehouseError, check_statements, confin
 from warehouse.tables import PARTITION_COLUMN, TABLES
 
 log = logging.getLogger(__name__)
-_ATTEMPTS = 3  # runs of a query whose files a writer replaced while it read them
+# Runs of a query whose files a writer replaced while it read them, with a pause before each
+# rerun that doubles from _FIRST_PAUSE_S (8 runs wait 1.3 s in all): a writer that supersedes
+# sources back to back can win three quick reruns in a row on a busy machine.
+_ATTEMPTS = 8
+_FIRST_PAUSE_S = 0.01
 
 # Nothing may be downloaded at run time: parquet and json are built into the DuckDB wheel.
 _OFFLINE = {"autoinstall_known_extensions": False, "autoload_known_extensions": False}
@@ -214,6 +219,7 @@ def query(warehouse: Warehouse, sql: str, time_zone: str = "UTC",
             if attempt == _ATTEMPTS or not _vanished_from_lake(warehouse, str(err)):
                 raise QueryError(str(err)) from err
             log.info("a file of the lake was replaced while the query read it; running it again")
+            time.sleep(_FIRST_PAUSE_S * 2 ** (attempt - 1))
             attempt += 1
 
 
