@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pipeline.config import Config
+from pipeline.snapshots import snapshot_dates
 from warehouse.atomic import atomic_write_bytes
 from warehouse.lake import Warehouse, parse_partition_name, partition_name
 
@@ -127,8 +128,6 @@ def stale_dates(warehouse: Warehouse) -> list[dt.date]:
 
 def pending_backfill(warehouse: Warehouse) -> LateData | None:
     """What late data left stale, as :func:`mark_late_data` reported it (for ``awh status``)."""
-    from pipeline.model import snapshot_dates
-
     dates = stale_dates(warehouse)
     if not dates:
         return None

@@ -40,21 +40,24 @@ from models.vb.state import BadStateError
 from pipeline.config import Config
 from pipeline.errors import PipelineError
 from pipeline.objects import key_objects_for
+from pipeline.snapshots import (
+    MODEL,
+    STALE_FILE,
+    STATE_FILE,
+    TEXTS_FILE,
+    snapshot_dates,
+    snapshot_dir,
+)
 from pipeline.workspace import StageRun
 from warehouse.atomic import atomic_write_bytes, atomic_write_with
 from warehouse.damage import Damage, DamagedFileError, snapshot_remedy
-from warehouse.lake import Warehouse, parse_partition_name, partition_name
+from warehouse.lake import Warehouse
 from warehouse.ledger import code_version, fingerprint
 from warehouse.tables import TABLES
 from warehouse.write_errors import reported_writes
 
 log = logging.getLogger(__name__)
 
-MODEL = "vb"
-STATE_FILE = "state.npz"
-STALE_FILE = "STALE"
-TEXTS_FILE = "codewords.parquet"
-"""Beside a snapshot: the texts of its vocabulary, for the next night's topic names."""
 TOP_WORDS = 200
 
 
@@ -84,19 +87,6 @@ class ModelSummary:
 def night_seed(seed: int, date: dt.date) -> int:
     """The seed of one night, from the configured seed and the date (DESIGN §11)."""
     return (seed * 1_000_003 + date.toordinal()) % 2**31
-
-
-def snapshot_dir(warehouse: Warehouse, date: dt.date) -> Path:
-    return warehouse.models_dir / MODEL / partition_name(date)
-
-
-def snapshot_dates(warehouse: Warehouse) -> list[dt.date]:
-    root = warehouse.models_dir / MODEL
-    if not root.is_dir():
-        return []
-    dates = [parse_partition_name(p.name) for p in root.iterdir()
-             if (p / STATE_FILE).is_file()]
-    return sorted(d for d in dates if d is not None)
 
 
 def stale_dates(warehouse: Warehouse) -> list[dt.date]:

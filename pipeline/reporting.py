@@ -9,14 +9,24 @@ sees a half-written page. The paper's figures live with the experiments
 from __future__ import annotations
 
 import datetime as dt
+import json
 import logging
 from pathlib import Path
 
 from pipeline.config import Config, to_toml
+from pipeline.snapshots import TEXTS_FILE, snapshot_dir
 from reports.context import ReportSettings
 from reports.daily import daily_report
 from reports.experiments import PaperFigures, experiments_report
-from reports.index import daily_path, experiments_path, index_page, index_path
+from reports.index import (
+    ReportFile,
+    daily_dates,
+    daily_path,
+    experiments_path,
+    index_page,
+    index_path,
+    report_files,
+)
 from warehouse.atomic import atomic_write_bytes
 from warehouse.lake import Warehouse
 from warehouse.ledger import code_version
@@ -46,15 +56,43 @@ def _write(path: Path, text: str) -> Path:
     return path
 
 
+INDEX_CACHE = ".index.json"
+"""Beside the reports: what the last refresh of the index read of each (derived, disposable)."""
+
+
 def write_index(warehouse: Warehouse, config: Config) -> Path:
-    """Rewrite ``reports/index.html`` from the reports on disk; return its path."""
-    return _write(index_path(warehouse), index_page(warehouse, report_settings(config)))
+    """Rewrite ``reports/index.html`` from the reports on disk; return its path.
+
+    What it reads of each report (its digest, its facts) is kept in ``INDEX_CACHE``, so that a
+    refresh reads only the reports written since: a year of them would be a year of reading
+    every night. A missing or unreadable cache only means reading them all again.
+    """
+    cache = warehouse.reports_dir / INDEX_CACHE
+    files = report_files([daily_path(warehouse, d) for d in daily_dates(warehouse)],
+                         _load_index_cache(cache))
+    path = _write(index_path(warehouse), index_page(warehouse, report_settings(config), files))
+    atomic_write_bytes(cache, json.dumps({name: f.as_json() for name, f in files.items()},
+                                         sort_keys=True).encode("utf-8"))
+    return path
+
+
+def _load_index_cache(path: Path) -> dict[str, ReportFile]:
+    try:
+        value = json.loads(path.read_bytes())
+    except (OSError, ValueError):
+        return {}
+    if not isinstance(value, dict):
+        return {}
+    found = {name: ReportFile.from_json(entry) for name, entry in value.items()}
+    return {name: f for name, f in found.items() if f is not None}
 
 
 def write_daily_report(warehouse: Warehouse, config: Config, date: dt.date) -> Path:
     """Write ``reports/daily/<date>.html`` and refresh the index; return the report's path."""
+    texts = snapshot_dir(warehouse, date) / TEXTS_FILE
     path = _write(daily_path(warehouse, date),
-                  daily_report(warehouse, date, report_settings(config)))
+                  daily_report(warehouse, date, report_settings(config),
+                               texts if texts.is_file() else None))
     write_index(warehouse, config)
     return path
 

@@ -7,7 +7,7 @@ import json
 from dataclasses import dataclass
 from typing import Any
 
-from warehouse.catalog import query
+from warehouse.catalog import CatalogReader, query
 from warehouse.lake import Warehouse
 from warehouse.ledger import fingerprint
 
@@ -43,9 +43,12 @@ def lit(value: str | dt.date) -> str:
     return "'" + str(value).replace("'", "''") + "'"
 
 
-def rows(warehouse: Warehouse, sql: str) -> list[dict[str, Any]]:
-    """The rows of a read-only query over the catalog, as dicts (the query orders them)."""
-    return query(warehouse, sql).to_pylist()
+def rows(db: Warehouse | CatalogReader, sql: str) -> list[dict[str, Any]]:
+    """The rows of a read-only query over the catalog, as dicts (the query orders them):
+    through ``db``'s connection when it is a reader, else through a connection of its own."""
+    if isinstance(db, CatalogReader):
+        return db.query(sql).to_pylist()
+    return query(db, sql).to_pylist()
 
 
 def provenance_section(settings: ReportSettings, inputs: list[tuple[str, str, str]],

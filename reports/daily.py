@@ -1,19 +1,22 @@
 """The night's report: what the robot saw on one date and what the model learned from it.
 
-Every number and figure comes from a query over the catalog (:func:`warehouse.catalog.query`),
-read for one ``date`` partition, sorted, and rendered without any clock: the same warehouse
-gives the same bytes.
+Every number and figure comes from a query over the catalog (one
+:class:`~warehouse.catalog.CatalogReader` for the page), read for one ``date`` partition, sorted,
+and rendered without any clock: the same warehouse gives the same bytes.
 """
 
 from __future__ import annotations
 
 import datetime as dt
+import json
 import os
 from collections import Counter
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from warehouse.catalog import CatalogReader
 from warehouse.lake import Warehouse
 
 from . import figures, html
@@ -26,6 +29,8 @@ TIMELINE_STACKS = 8
 EXAMPLE_CODEWORDS = 3
 NEW_CODEWORDS_SHOWN = 12
 MAP_CELL_M = 0.25
+MAP_DATES_PER_QUERY = 8
+RECENT_DAYS = 31
 HAND_JOINTS = ("left_hand", "right_hand")
 SECTIONS = (
     ("overview", "The night in numbers"),
@@ -47,16 +52,17 @@ def _nights(warehouse: Warehouse) -> list[dt.date]:
                   set(warehouse.partitions("documents")))
 
 
-def _overview(warehouse: Warehouse, d: dt.date) -> tuple[str, dict[str, Any]]:
-    obs = rows(warehouse, f"SELECT status, count(*) AS n, coalesce(sum(n_frames), 0) AS frames "
-                          f"FROM observations WHERE date = {lit(d)} GROUP BY status "
-                          "ORDER BY status")
-    docs = rows(warehouse, f"SELECT segmentation, count(*) AS n FROM documents "
-                           f"WHERE date = {lit(d)} GROUP BY segmentation ORDER BY segmentation")
-    sources = rows(warehouse, f"SELECT count(*) AS n, coalesce(sum(size), 0) AS bytes "
-                              f"FROM raw_files WHERE date = {lit(d)}")[0]
-    model = rows(warehouse, f"SELECT topics, vocabulary_size, n_documents FROM model_runs "
-                            f"WHERE run_id = {lit('vb:' + d.isoformat())} ORDER BY run_id")
+def _overview(db: CatalogReader, d: dt.date) -> tuple[str, dict[str, Any]]:
+    obs = rows(db, f"SELECT status, count(*) AS n, coalesce(sum(n_frames), 0) AS frames "
+                   f"FROM observations WHERE date = {lit(d)} GROUP BY status "
+                   "ORDER BY status")
+    docs = rows(db, f"SELECT segmentation, count(*) AS n FROM documents "
+                    f"WHERE date = {lit(d)} GROUP BY segmentation ORDER BY segmentation")
+    sources = rows(db, f"SELECT count(*) AS n, coalesce(sum(size), 0) AS bytes "
+                       f"FROM raw_files WHERE date = {lit(d)}")[0]
+    model = rows(db, f"SELECT topics, vocabulary_size, n_documents FROM model_runs "
+                     f"WHERE date = {lit(d)} AND run_id = {lit('vb:' + d.isoformat())} "
+                     "ORDER BY run_id")
     by_status = {r["status"]: r for r in obs}
     ok = by_status.get("ok", {"n": 0, "frames": 0})
     failed = sum(r["n"] for s, r in by_status.items() if s != "ok")
@@ -116,18 +122,25 @@ def _timeline(activities: list[dict[str, Any]], tz: str, sql: str) -> str:
                        ) + html.sql_block(sql)
 
 
-def _examples(warehouse: Warehouse, run_id: str, topics: list[int]) -> dict[int, list[str]]:
+def _examples(db: CatalogReader, d: dt.date, topics: list[int],
+              texts: Path | None) -> dict[int, list[str]]:
+    """The heaviest codewords of each of ``topics`` in night ``d``'s model, naming a key object
+    first. Their texts come from ``texts`` (the model's vocabulary that night, a small file)
+    when there is one: the codebook holds every codeword of every night."""
     if not topics:
         return {}
     wanted = ", ".join(str(t) for t in topics)
-    found = rows(warehouse, f"""
+    words = (f"(SELECT codeword_id, text FROM read_parquet({lit(str(texts))}))"
+             if texts is not None else "codebook")
+    found = rows(db, f"""
         WITH ranked AS (
           SELECT w.topic_id, w.codeword_id, w.weight, c.text,
                  row_number() OVER (PARTITION BY w.topic_id
                                     ORDER BY (c.text LIKE 'map:%' OR c.text LIKE '% map:%')
                                              DESC, w.weight DESC, w.codeword_id) AS k
-          FROM topic_words w JOIN codebook c USING (codeword_id)
-          WHERE w.run_id = {lit(run_id)} AND w.topic_id IN ({wanted}))
+          FROM topic_words w JOIN {words} c USING (codeword_id)
+          WHERE w.date = {lit(d)} AND w.run_id = {lit("vb:" + d.isoformat())}
+            AND w.topic_id IN ({wanted}))
         SELECT topic_id, text FROM ranked WHERE k <= {EXAMPLE_CODEWORDS}
         ORDER BY topic_id, k""")
     out: dict[int, list[str]] = {}
@@ -136,12 +149,12 @@ def _examples(warehouse: Warehouse, run_id: str, topics: list[int]) -> dict[int,
     return out
 
 
-def _activities_section(warehouse: Warehouse, d: dt.date,
-                        activities: list[dict[str, Any]]) -> str:
+def _activities_section(db: CatalogReader, d: dt.date, activities: list[dict[str, Any]],
+                        texts: Path | None) -> str:
     if not activities:
         return html.para("No activities on this night.", "note")
     ranked = _ranked_topics(activities)[:TOP_ACTIVITIES]
-    examples = _examples(warehouse, f"vb:{d.isoformat()}", [t for t, _, _ in ranked])
+    examples = _examples(db, d, [t for t, _, _ in ranked], texts)
     table_rows = []
     for t, name, n in ranked:
         mine = [r for r in activities if r["topic_id"] == t]
@@ -164,19 +177,21 @@ def _activities_section(warehouse: Warehouse, d: dt.date,
                          table_rows, wide=True))
 
 
-def _objects(warehouse: Warehouse, d: dt.date, source: str) -> list[dict[str, Any]]:
-    found = rows(warehouse, f"""
-        SELECT name, x, y, extent_x, extent_y, source, date FROM key_objects
-        WHERE date = (SELECT max(date) FROM key_objects
-                      WHERE date <= {lit(d)} AND source = {lit(source)})
-          AND source = {lit(source)}
-        ORDER BY name, object_id""")
-    if not found:  # the other set, when the configured one has no map yet
-        found = rows(warehouse, f"""
-            SELECT name, x, y, extent_x, extent_y, source, date FROM key_objects
-            WHERE date = (SELECT max(date) FROM key_objects WHERE date <= {lit(d)})
-            ORDER BY name, object_id""")
-    return found
+def _objects(db: CatalogReader, d: dt.date, source: str) -> list[dict[str, Any]]:
+    """The key objects of the newest map on or before ``d`` from ``source``, else from either
+    source (the configured one may have no map yet). The map dates are looked up newest first,
+    a few partitions at a time: a learned map may be dated every night."""
+    dates = sorted((p for p in db.warehouse.partitions("key_objects") if p <= d), reverse=True)
+    for which in (f"source = {lit(source)}", "true"):
+        for start in range(0, len(dates), MAP_DATES_PER_QUERY):
+            listed = ", ".join(lit(p) for p in dates[start:start + MAP_DATES_PER_QUERY])
+            newest = rows(db, f"SELECT max(date) AS d FROM key_objects "
+                              f"WHERE date IN ({listed}) AND {which}")[0]["d"]
+            if newest is not None:
+                return rows(db, f"""
+                    SELECT name, x, y, extent_x, extent_y, source, date FROM key_objects
+                    WHERE date = {lit(newest)} AND {which} ORDER BY name, object_id""")
+    return []
 
 
 def _bins_sql(d: dt.date, joints: tuple[str, ...]) -> str:
@@ -188,20 +203,20 @@ def _bins_sql(d: dt.date, joints: tuple[str, ...]) -> str:
         GROUP BY ALL ORDER BY gx, gy"""
 
 
-def _bins(warehouse: Warehouse, d: dt.date, joints: tuple[str, ...]) -> tuple[Any, Any, Any]:
-    found = rows(warehouse, _bins_sql(d, joints))
+def _bins(db: CatalogReader, d: dt.date, joints: tuple[str, ...]) -> tuple[Any, Any, Any]:
+    found = rows(db, _bins_sql(d, joints))
     gx = np.array([r["gx"] for r in found], float) * MAP_CELL_M
     gy = np.array([r["gy"] for r in found], float) * MAP_CELL_M
     return gx, gy, np.array([r["n"] for r in found], float)
 
 
-def _map_section(warehouse: Warehouse, d: dt.date, settings: ReportSettings) -> str:
-    objects = _objects(warehouse, d, settings.objects_source)
-    stand = _bins(warehouse, d, ("torso",))
-    hands = _bins(warehouse, d, HAND_JOINTS)
-    robot = rows(warehouse, f"SELECT DISTINCT robot_x, robot_y FROM observations "
-                            f"WHERE date = {lit(d)} AND robot_x IS NOT NULL "
-                            "ORDER BY robot_x, robot_y")
+def _map_section(db: CatalogReader, d: dt.date, settings: ReportSettings) -> str:
+    objects = _objects(db, d, settings.objects_source)
+    stand = _bins(db, d, ("torso",))
+    hands = _bins(db, d, HAND_JOINTS)
+    robot = rows(db, f"SELECT DISTINCT robot_x, robot_y FROM observations "
+                     f"WHERE date = {lit(d)} AND robot_x IS NOT NULL "
+                     "ORDER BY robot_x, robot_y")
     if not objects and not len(stand[0]):
         return html.para("No key objects and no poses for this night.", "note")
     png = figures.floor_map(
@@ -221,10 +236,17 @@ def _map_section(warehouse: Warehouse, d: dt.date, settings: ReportSettings) -> 
                           for k, o in enumerate(objects, start=1)]))
 
 
-def _topic_changes(warehouse: Warehouse, d: dt.date) -> str:
-    runs = rows(warehouse, f"SELECT date, run_id, params FROM model_runs "
-                           f"WHERE run_id LIKE 'vb:%' AND date <= {lit(d)} "
-                           "ORDER BY date DESC, run_id LIMIT 2")
+def _topic_changes(db: CatalogReader, d: dt.date) -> str:
+    # Tonight's run and the one before it, looked for in the last weeks first: the partitions
+    # a query reads are the ones its date filter names.
+    recent = d - dt.timedelta(days=RECENT_DAYS)
+    runs = []
+    for since in (f"AND date >= {lit(recent)}", ""):
+        runs = rows(db, f"SELECT date, run_id, params FROM model_runs "
+                        f"WHERE run_id LIKE 'vb:%' AND date <= {lit(d)} {since} "
+                        "ORDER BY date DESC, run_id LIMIT 2")
+        if len(runs) == 2 or (runs and runs[0]["date"] != d):
+            break
     if not runs or runs[0]["date"] != d:
         return html.para(f"No nightly model run for {d}.", "note")
     now = params_of(runs[0]["params"]).get("topic_names", {})
@@ -245,15 +267,16 @@ def _topic_changes(warehouse: Warehouse, d: dt.date) -> str:
     return text + html.table(["change", "topic", "name"], lines)
 
 
-def _codewords(warehouse: Warehouse, d: dt.date) -> str:
-    total = rows(warehouse, f"SELECT count(*) FILTER (WHERE first_seen = {lit(d)}) AS new, "
-                            f"count(*) AS total FROM codebook WHERE first_seen <= {lit(d)}")[0]
-    top = rows(warehouse, f"""
+def _codewords(db: CatalogReader, d: dt.date) -> str:
+    # The partition date is the first_seen date (filtering on it reads only that partition).
+    total = rows(db, f"SELECT count(*) FILTER (WHERE date = {lit(d)}) AS new, "
+                     f"count(*) AS total FROM codebook WHERE date <= {lit(d)}")[0]
+    top = rows(db, f"""
         SELECT c.codeword_id, c.text, c.length, sum(n.count) AS occurrences,
                count(DISTINCT n.doc_id) AS documents
         FROM codebook c JOIN codeword_counts n ON n.codeword_id = c.codeword_id
              AND n.date = {lit(d)}
-        WHERE c.first_seen = {lit(d)}
+        WHERE c.date = {lit(d)}
         GROUP BY ALL ORDER BY occurrences DESC, documents DESC, c.codeword_id
         LIMIT {NEW_CODEWORDS_SHOWN}""")
     body = html.para(f"{total['new']:,} codewords were seen for the first time on this night; "
@@ -267,23 +290,23 @@ def _codewords(warehouse: Warehouse, d: dt.date) -> str:
     return body
 
 
-def _warnings(warehouse: Warehouse, d: dt.date) -> tuple[str, int]:
-    partial = rows(warehouse, f"SELECT path, format, status, error FROM raw_files "
-                              f"WHERE date = {lit(d)} AND status <> 'ok' ORDER BY path")
-    dead = rows(warehouse, f"""
+def _warnings(db: CatalogReader, d: dt.date) -> tuple[str, int]:
+    partial = rows(db, f"SELECT path, format, status, error FROM raw_files "
+                       f"WHERE date = {lit(d)} AND status <> 'ok' ORDER BY path")
+    dead = rows(db, f"""
         SELECT file_id, topic, msgtype, error, count(*) AS n FROM dead_letters
         WHERE date = {lit(d)} GROUP BY ALL ORDER BY n DESC, 1, 2, 3, 4""")
     if dead:
         # A source's row may be in any earlier partition: only looked up when needed.
         ids = ", ".join(lit(i) for i in sorted({r["file_id"] for r in dead}))
-        paths = {r["file_id"]: r["path"] for r in rows(warehouse, f"""
+        paths = {r["file_id"]: r["path"] for r in rows(db, f"""
             SELECT DISTINCT file_id, path FROM raw_files WHERE file_id IN ({ids})
             ORDER BY 1, 2""")}
         dead = sorted(({**r, "path": paths.get(r["file_id"])} for r in dead),
                       key=lambda r: (-r["n"], r["path"] or "", r["topic"] or "",
                                      r["msgtype"] or "", r["error"] or ""))
-    failed = rows(warehouse, f"SELECT obs_id, error FROM observations "
-                             f"WHERE date = {lit(d)} AND status <> 'ok' ORDER BY obs_id")
+    failed = rows(db, f"SELECT obs_id, error FROM observations "
+                      f"WHERE date = {lit(d)} AND status <> 'ok' ORDER BY obs_id")
     parts, count = [], len(partial) + len(dead) + len(failed)
     parts.append("<h3>Sources not read in full</h3>")
     parts.append(html.table(["source", "format", "status", "error"],
@@ -306,52 +329,62 @@ def _warnings(warehouse: Warehouse, d: dt.date) -> tuple[str, int]:
     return lead + "\n".join(parts), count
 
 
-def _inputs(warehouse: Warehouse, d: dt.date) -> list[tuple[str, str, str]]:
-    stages = rows(warehouse, f"""
+def _inputs(db: CatalogReader, d: dt.date) -> list[tuple[str, str, str]]:
+    stages = rows(db, f"""
         SELECT stage, input_fingerprint, code_version FROM (
           SELECT stage, input_fingerprint, code_version,
                  row_number() OVER (PARTITION BY stage ORDER BY started_ns DESC, run_id DESC)
                    AS k
           FROM runs WHERE partition_date = {lit(d)} AND status = 'ok')
         WHERE k = 1 AND input_fingerprint IS NOT NULL ORDER BY stage""")
-    sources = rows(warehouse, f"SELECT path, sha256, code_version FROM raw_files "
-                              f"WHERE date = {lit(d)} ORDER BY path, sha256")
+    sources = rows(db, f"SELECT path, sha256, code_version FROM raw_files "
+                       f"WHERE date = {lit(d)} ORDER BY path, sha256")
     found = [(f"stage {r['stage']} of {d}", r["input_fingerprint"], r["code_version"] or "")
              for r in stages]
     found += [(f"source {os.path.basename(r['path'] or '')}", f"sha256 {r['sha256'][:16]}",
                r["code_version"] or "") for r in sources]
-    model = rows(warehouse, f"SELECT run_id, input_fingerprint, code_version FROM model_runs "
-                            f"WHERE date = {lit(d)} AND run_id = {lit('vb:' + d.isoformat())}")
+    model = rows(db, f"SELECT run_id, input_fingerprint, code_version FROM model_runs "
+                     f"WHERE date = {lit(d)} AND run_id = {lit('vb:' + d.isoformat())}")
     found += [(f"model run {r['run_id']}", r["input_fingerprint"] or "", r["code_version"] or "")
               for r in model]
     return found
 
 
-def daily_report(warehouse: Warehouse, date: dt.date, settings: ReportSettings) -> str:
+def daily_report(warehouse: Warehouse, date: dt.date, settings: ReportSettings,
+                 texts: Path | None = None) -> str:
     """The HTML of night ``date``'s report.
+
+    ``texts``, when given, is a Parquet file of (codeword_id, text) holding the texts of night
+    ``date``'s model vocabulary (the model stage keeps one beside its snapshot).
 
     Raises :class:`~reports.errors.NoNightError` when the warehouse holds nothing for ``date``.
     """
     nights = _nights(warehouse)
     if date not in nights:
         raise NoNightError(date, nights)
-    overview, facts = _overview(warehouse, date)
-    activities_sql = _activities_sql(date, settings.time_zone)
-    activities = rows(warehouse, activities_sql)
-    warnings, n_warnings = _warnings(warehouse, date)
-    bodies = {
-        "overview": overview,
-        "timeline": _timeline(activities, settings.time_zone, activities_sql),
-        "activities": _activities_section(warehouse, date, activities),
-        "map": _map_section(warehouse, date, settings),
-        "topics": _topic_changes(warehouse, date),
-        "codewords": _codewords(warehouse, date),
-        "warnings": warnings,
-    }
+    with CatalogReader(warehouse, allow_files=[texts.parent] if texts else ()) as db:
+        overview, facts = _overview(db, date)
+        activities_sql = _activities_sql(date, settings.time_zone)
+        activities = rows(db, activities_sql)
+        warnings, n_warnings = _warnings(db, date)
+        bodies = {
+            "overview": overview,
+            "timeline": _timeline(activities, settings.time_zone, activities_sql),
+            "activities": _activities_section(db, date, activities, texts),
+            "map": _map_section(db, date, settings),
+            "topics": _topic_changes(db, date),
+            "codewords": _codewords(db, date),
+            "warnings": warnings,
+        }
+        inputs = _inputs(db, date)
     sections = [html.Section(a, t, bodies[a]) for a, t in SECTIONS if a in bodies]
-    sections.append(provenance_section(settings, _inputs(warehouse, date)))
+    sections.append(provenance_section(settings, inputs))
     lead = (f"{facts['observations']:,} people observed, {len(activities):,} activities, "
             f"{n_warnings} warnings.")
+    ranked = _ranked_topics(activities)
+    index_facts = {"observations": facts["observations"], "activities": len(activities),
+                   "top": ranked[0][1] if ranked else None}
     return html.page(f"Night of {date.isoformat()}", lead, sections,
                      footer="activity warehouse: the night's report",
-                     back_link="../index.html")
+                     back_link="../index.html",
+                     facts=json.dumps(index_facts, sort_keys=True))

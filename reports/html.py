@@ -178,9 +178,16 @@ class Section:
     body: str
 
 
+FACTS_META = "awh-facts"
+"""Name of the ``<meta>`` that holds a page's facts for the index."""
+
+
 def page(title: str, lead: str, sections: Sequence[Section], footer: str = "",
-         back_link: str | None = None) -> str:
-    """The whole document: head with inline CSS, table of contents, sections, footer."""
+         back_link: str | None = None, facts: str | None = None) -> str:
+    """The whole document: head with inline CSS, table of contents, sections, footer.
+
+    ``facts`` (JSON) goes into the head as ``<meta name="awh-facts">``: what the index shows of
+    this page, read back from the page itself (:mod:`reports.index`)."""
     toc = "".join(f'<li><a href="#{esc(s.anchor)}">{esc(s.title)}</a></li>' for s in sections)
     back = (f'<p><a href="{esc(back_link)}">&larr; all reports</a></p>' if back_link else "")
     parts = [
@@ -190,6 +197,7 @@ def page(title: str, lead: str, sections: Sequence[Section], footer: str = "",
         '<meta charset="utf-8">',
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
         f"<title>{esc(title)}</title>",
+        *([f'<meta name="{FACTS_META}" content="{esc(facts)}">'] if facts is not None else []),
         f"<style>{CSS}</style>",
         "</head>",
         "<body>",

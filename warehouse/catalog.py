@@ -25,7 +25,7 @@ from warehouse.atomic import fsync_directory
 from warehouse.errors import WarehouseError
 from warehouse.file_schemas import CACHE_TABLE, FileSchemas
 from warehouse.lake import Warehouse
-from warehouse.ledger import RUN_SCHEMA
+from warehouse.ledger import ARCHIVE_DIR, RUN_SCHEMA
 from warehouse.sandbox import OutsideTheWarehouseError, check_statements, confine
 from warehouse.tables import PARTITION_COLUMN, TABLES
 
@@ -115,12 +115,16 @@ def build_catalog(warehouse: Warehouse) -> CatalogSummary:
                     _create_empty(con, name, TABLES[name].schema, partitioned=True)
                     empty.append(name)
             schemas.save(con)
-            runs_glob = warehouse.runs_dir / "*.parquet"
-            if any(warehouse.runs_dir.glob("*.parquet")):
+            runs_glob = warehouse.runs_dir / "**" / "*.parquet"
+            if any(warehouse.runs_dir.rglob("*.parquet")):
+                # The runs of a month's file and of single files (warehouse.ledger); a run in
+                # both (a fold stopped half way) is its single file's copy.
                 _create_view(
                     con, "runs",
-                    f"CREATE VIEW runs AS SELECT * FROM read_parquet({_quote(str(runs_glob))}, "
-                    "union_by_name = true)"
+                    "CREATE VIEW runs AS SELECT * EXCLUDE (filename) FROM read_parquet("
+                    f"{_quote(str(runs_glob))}, union_by_name = true, filename = true) "
+                    f"QUALIFY row_number() OVER (PARTITION BY run_id ORDER BY "
+                    f"contains(filename, {_quote('/' + ARCHIVE_DIR + '/')}), filename) = 1"
                 )
                 views.append("runs")
             else:
@@ -169,7 +173,7 @@ def _cached_schemas(path: Path) -> list[tuple[str, int, int, list[str]]]:
 
 def _tables_with_data(warehouse: Warehouse) -> list[str]:
     names = [name for name in TABLES if warehouse.has_data(name)]
-    if any(warehouse.runs_dir.glob("*.parquet")):
+    if any(warehouse.runs_dir.rglob("*.parquet")):
         names.append("runs")
     return sorted(names)
 
@@ -203,50 +207,92 @@ def query(warehouse: Warehouse, sql: str, time_zone: str = "UTC",
     read, :class:`~warehouse.sandbox.OutsideTheWarehouseError` for a file the sandbox does not
     open, and :class:`QueryError` (one line) for anything else DuckDB rejects.
     """
-    try:
-        statements = check_statements(sql)
-    except duckdb.Error as err:
-        raise QueryError(str(err)) from err
-    if not statements:
-        raise QueryError("the query is empty")
-    attempt = 1
-    while True:
+    with CatalogReader(warehouse, time_zone, allow_files) as reader:
+        return reader.query(sql)
+
+
+class CatalogReader:
+    """One confined, read-only connection to the catalog, for many queries in a row.
+
+    A report runs dozens of queries: opening, attaching and confining a database for each cost
+    more than most of them. ``with CatalogReader(warehouse) as db: db.query(sql)`` checks the
+    catalog once and keeps one connection; each query behaves as :func:`query` (which is one
+    query through a reader of its own).
+    """
+
+    def __init__(self, warehouse: Warehouse, time_zone: str = "UTC",
+                 allow_files: Sequence[Path] = ()) -> None:
+        self.warehouse = warehouse
+        self.time_zone = time_zone
+        self.allow_files = tuple(allow_files)
+        self._con: duckdb.DuckDBPyConnection | None = None
+
+    def __enter__(self) -> CatalogReader:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._con is not None:
+            self._con.close()
+            self._con = None
+
+    def query(self, sql: str) -> pa.Table:
+        """The last statement's result as Arrow; raises as :func:`query` does."""
         try:
-            return _run(warehouse, statements, time_zone, allow_files)
-        except duckdb.IOException as err:
-            # A writer retired a file the query had listed but not opened yet: the query only
-            # reads, so running it again sees the lake as it is now, whole.
-            if attempt == _ATTEMPTS or not _vanished_from_lake(warehouse, str(err)):
-                raise QueryError(str(err)) from err
-            log.info("a file of the lake was replaced while the query read it; running it again")
-            time.sleep(_FIRST_PAUSE_S * 2 ** (attempt - 1))
-            attempt += 1
+            statements = check_statements(sql)
+        except duckdb.Error as err:
+            raise QueryError(str(err)) from err
+        if not statements:
+            raise QueryError("the query is empty")
+        attempt = 1
+        while True:
+            try:
+                return self._run(statements)
+            except duckdb.IOException as err:
+                # A writer retired a file the query had listed but not opened yet: the query
+                # only reads, so running it again sees the lake as it is now, whole.
+                if attempt == _ATTEMPTS or not _vanished_from_lake(self.warehouse, str(err)):
+                    raise QueryError(str(err)) from err
+                log.info("a file of the lake was replaced while the query read it; "
+                         "running it again")
+                time.sleep(_FIRST_PAUSE_S * 2 ** (attempt - 1))
+                attempt += 1
 
+    def _connection(self) -> duckdb.DuckDBPyConnection:
+        if self._con is None:
+            path = ensure_catalog(self.warehouse)
+            # A database of its own for every reader, with the catalog attached: connections
+            # to one database file in a process share its settings, and the sandbox locks
+            # them, so a second reader beside the first (a thread, a report) could not set
+            # its own time zone.
+            con = duckdb.connect(":memory:", config=_OFFLINE)
+            try:
+                con.execute(f"ATTACH {_quote(str(path))} AS catalog (READ_ONLY)")
+                con.execute("USE catalog")
+                con.execute(f"SET TimeZone = {_quote(self.time_zone)}")
+                confine(con, [self.warehouse.lake_dir, self.warehouse.runs_dir,
+                              *self.allow_files])
+            except BaseException:
+                con.close()
+                raise
+            self._con = con
+        return self._con
 
-def _run(warehouse: Warehouse, statements: list[str], time_zone: str,
-         allow_files: Sequence[Path]) -> pa.Table:
-    path = ensure_catalog(warehouse)
-    # A database of its own for every query, with the catalog attached: connections to one
-    # database file in a process share its settings, and the sandbox locks them, so a second
-    # query running beside the first (a thread, a report) could not set its own time zone.
-    con = duckdb.connect(":memory:", config=_OFFLINE)
-    try:
-        con.execute(f"ATTACH {_quote(str(path))} AS catalog (READ_ONLY)")
-        con.execute("USE catalog")
-        con.execute(f"SET TimeZone = {_quote(time_zone)}")
-        confine(con, [warehouse.lake_dir, warehouse.runs_dir, *allow_files])
-        for statement in statements[:-1]:
-            con.execute(statement)
-        relation = con.sql(statements[-1])
-        return pa.table({}) if relation is None else relation.to_arrow_table()
-    except duckdb.PermissionException as err:
-        raise OutsideTheWarehouseError(_first_line(str(err))) from err
-    except duckdb.IOException:
-        raise
-    except duckdb.Error as err:
-        raise QueryError(str(err)) from err
-    finally:
-        con.close()
+    def _run(self, statements: list[str]) -> pa.Table:
+        con = self._connection()
+        try:
+            for statement in statements[:-1]:
+                con.execute(statement)
+            relation = con.sql(statements[-1])
+            return pa.table({}) if relation is None else relation.to_arrow_table()
+        except duckdb.PermissionException as err:
+            raise OutsideTheWarehouseError(_first_line(str(err))) from err
+        except duckdb.IOException:
+            raise
+        except duckdb.Error as err:
+            raise QueryError(str(err)) from err
 
 
 def _vanished_from_lake(warehouse: Warehouse, message: str) -> bool:

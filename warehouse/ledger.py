@@ -4,6 +4,13 @@ A run is written when it starts (status ``running``) and rewritten when it ends 
 ``failed``, or ``interrupted`` by Ctrl-C or a stop signal), each time atomically. A record still
 ``running`` while nobody holds the lock is a run that was killed: ``awh status`` shows it as
 interrupted too.
+
+A year of nights is thousands of runs, and a file each would make every reader of the ledger
+open thousands of files. So the nightly catalog stage folds the records of nights more than
+:data:`KEEP_NIGHTS` back into one file per month, ``runs/archive/<YYYY-MM>.parquet``
+(:meth:`RunLedger.archive`). It writes the month's file first and deletes the folded records
+after, so a stop in between leaves a record in both places, never in neither; readers take the
+single file's copy of a run found twice.
 """
 
 from __future__ import annotations
@@ -25,9 +32,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from warehouse.atomic import atomic_write_with
-from warehouse.damage import LEDGER_REMEDY, read_lake_file
+from warehouse.damage import LEDGER_REMEDY, DamagedFileError, read_lake_file
 from warehouse.tables import TIMESTAMP
 from warehouse.write_errors import reported_writes
+
+ARCHIVE_DIR = "archive"
+KEEP_NIGHTS = 7
+"""Nights whose runs keep a file each; older ones are in their month's file."""
 
 RUN_SCHEMA = pa.schema(
     [
@@ -171,11 +182,58 @@ class RunLedger:
         with reported_writes(path):
             atomic_write_with(path, lambda tmp: pq.write_table(table, tmp))
 
+    @property
+    def archive_dir(self) -> Path:
+        return self.runs_dir / ARCHIVE_DIR
+
     def read(self) -> pa.Table:
-        """Every record, oldest first."""
-        files = sorted(self.runs_dir.glob("*.parquet")) if self.runs_dir.is_dir() else []
-        if not files:
-            return RUN_SCHEMA.empty_table()
-        table = pa.concat_tables([read_lake_file(path, RUN_SCHEMA, LEDGER_REMEDY)
-                                  for path in files])
-        return table.sort_by([("started_ns", "ascending"), ("run_id", "ascending")])
+        """Every record, oldest first; a run both archived and in its own file, once (its own
+        file's copy)."""
+        singles = sorted(self.runs_dir.glob("*.parquet")) if self.runs_dir.is_dir() else []
+        months = sorted(self.archive_dir.glob("*.parquet")) if self.archive_dir.is_dir() else []
+        tables = [read_lake_file(path, RUN_SCHEMA, LEDGER_REMEDY) for path in months + singles]
+        return _one_per_run(tables)
+
+    def archive(self, tonight: dt.date, now_ns: int | None = None) -> int:
+        """Fold the records of nights before ``tonight`` - :data:`KEEP_NIGHTS` (and of runs
+        without a night that started more than :data:`KEEP_NIGHTS` days before ``now_ns``) into
+        their month's file; return how many were folded. A damaged record is left where it is,
+        for ``awh check`` to name."""
+        now_ns = time.time_ns() if now_ns is None else now_ns
+        oldest_night = tonight - dt.timedelta(days=KEEP_NIGHTS)
+        oldest_ns = now_ns - KEEP_NIGHTS * 86_400 * 10**9
+        by_month: dict[str, list[tuple[Path, pa.Table]]] = {}
+        for path in sorted(self.runs_dir.glob("*.parquet")) if self.runs_dir.is_dir() else []:
+            try:
+                table = read_lake_file(path, RUN_SCHEMA, LEDGER_REMEDY)
+            except (DamagedFileError, FileNotFoundError):
+                continue
+            night = table["partition_date"][0].as_py() if table.num_rows else None
+            started = table["started_ns"][0].as_py() if table.num_rows else None
+            if night is not None and night < oldest_night:
+                month = night.strftime("%Y-%m")
+            elif night is None and started is not None and started < oldest_ns:
+                month = dt.datetime.fromtimestamp(started / 1e9, dt.UTC).strftime("%Y-%m")
+            else:
+                continue
+            by_month.setdefault(month, []).append((path, table))
+        for month, folded in sorted(by_month.items()):
+            target = self.archive_dir / f"{month}.parquet"
+            tables = [read_lake_file(target, RUN_SCHEMA, LEDGER_REMEDY)] if target.is_file() \
+                else []
+            merged = _one_per_run(tables + [table for _, table in folded])
+            target.parent.mkdir(parents=True, exist_ok=True)
+            with reported_writes(target):
+                atomic_write_with(target, lambda tmp, m=merged: pq.write_table(m, tmp))
+            for path, _ in folded:
+                path.unlink(missing_ok=True)
+        return sum(len(folded) for folded in by_month.values())
+
+
+def _one_per_run(tables: list[pa.Table]) -> pa.Table:
+    """The records of ``tables``, one per run (a later table's copy wins), oldest first."""
+    if not tables:
+        return RUN_SCHEMA.empty_table()
+    rows = {r["run_id"]: r for table in tables for r in table.to_pylist()}
+    table = pa.Table.from_pylist(list(rows.values()), schema=RUN_SCHEMA)
+    return table.sort_by([("started_ns", "ascending"), ("run_id", "ascending")])

@@ -137,9 +137,10 @@ def check_lake(warehouse: Warehouse, deep: bool = False) -> FileCheck:
 
 
 def check_ledger(warehouse: Warehouse, deep: bool = False) -> FileCheck:
-    """Every record of the run ledger (``runs/*.parquet``)."""
+    """Every record of the run ledger (``runs/*.parquet`` and the months' files under
+    ``runs/archive/``)."""
     result = FileCheck()
-    files = sorted(warehouse.runs_dir.glob("*.parquet")) if warehouse.runs_dir.is_dir() else []
+    files = sorted(warehouse.runs_dir.rglob("*.parquet")) if warehouse.runs_dir.is_dir() else []
     for path in files:
         result.files += 1
         damage = check_file(path, None, deep, LEDGER_REMEDY)

@@ -4,11 +4,25 @@ and the errors a user can meet."""
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 
 from pipeline.config import load_config
-from pipeline.reporting import write_daily_report, write_experiments_report
+from pipeline.reporting import (
+    INDEX_CACHE,
+    report_settings,
+    write_daily_report,
+    write_experiments_report,
+)
+from pipeline.snapshots import TEXTS_FILE, snapshot_dir
 from reports import daily, experiments
-from reports.index import daily_path, experiments_path, index_path
+from reports.index import (
+    daily_path,
+    experiments_path,
+    index_page,
+    index_path,
+    read_report_file,
+    report_files,
+)
 from warehouse.catalog import query
 from warehouse.ledger import code_version
 
@@ -99,3 +113,63 @@ def test_a_night_without_data_is_a_one_line_error(two_nights) -> None:
     usage = awh("report", warehouse=two_nights.root, check=False)
     assert usage.returncode == 2
     assert "--date D" in usage.stderr
+
+
+def test_the_index_reads_each_night_from_its_report_as_sql_counts_it(two_nights,
+                                                                      written) -> None:
+    """A night's line in the index is the facts its report embeds; they equal what SQL counts
+    (the index counted with SQL before pages carried them, and still does for such pages)."""
+    settings = report_settings(load_config(two_nights.config_path))
+    for night in NIGHTS:
+        facts = read_report_file(daily_path(two_nights, night)).facts
+        ok = query(two_nights, f"SELECT count(*) AS n FROM observations WHERE date = "
+                               f"DATE '{night}' AND status = 'ok'")["n"][0].as_py()
+        found = query(two_nights, f"""
+            SELECT topic_name, count(*) AS n FROM activities WHERE date = DATE '{night}'
+            GROUP BY topic_id, topic_name ORDER BY n DESC, topic_id""").to_pylist()
+        assert facts == {"observations": ok, "activities": sum(r["n"] for r in found),
+                         "top": found[0]["topic_name"]}
+    with_facts = index_page(two_nights, settings)
+    # The same pages without their facts: the index counts them with SQL, to the same page.
+    stripped = {}
+    for night in NIGHTS:
+        path = daily_path(two_nights, night)
+        page = path.read_text()
+        stripped[path] = page
+        path.write_text(re.sub(r'<meta name="awh-facts" content="[^"]*">\n', "", page))
+    try:
+        assert all(read_report_file(p).facts is None for p in stripped)
+        without = index_page(two_nights, settings)
+    finally:
+        for path, page in stripped.items():
+            path.write_text(page)
+    digests = re.compile(r"<code>[0-9a-f]{16}</code>|sha256 [0-9a-f]{16}")
+    assert digests.sub("", without) == digests.sub("", with_facts)
+    assert index_page(two_nights, settings) == with_facts == written[
+        index_path(two_nights)].decode()
+
+
+def test_the_index_rereads_only_reports_whose_file_changed(two_nights, written) -> None:
+    paths = [daily_path(two_nights, n) for n in NIGHTS]
+    known = report_files(paths, {})
+    assert report_files(paths, known) == known
+    # A wrong digest under a stamp that still holds is taken as it is (nothing was read) ...
+    fake = {name: replace(f, sha256="0" * 64) for name, f in known.items()}
+    assert report_files(paths, fake) == fake
+    # ... and under a stamp that no longer holds (a report rewritten), the file is read again.
+    moved = {name: replace(f, stamp=(f.stamp[0] + 1, *f.stamp[1:]), sha256="0" * 64)
+             for name, f in fake.items()}
+    assert report_files(paths, moved) == known
+    assert (two_nights.reports_dir / INDEX_CACHE).is_file()
+
+
+def test_examples_from_the_vocabulary_file_equal_those_from_the_codebook(two_nights,
+                                                                        written) -> None:
+    """The model's vocabulary beside its snapshot holds the texts the codebook holds."""
+    settings = report_settings(load_config(two_nights.config_path))
+    night = NIGHTS[1]
+    texts = snapshot_dir(two_nights, night) / TEXTS_FILE
+    assert texts.is_file()
+    from_file = daily.daily_report(two_nights, night, settings, texts)
+    assert from_file == daily.daily_report(two_nights, night, settings, None)
+    assert from_file.encode() == written[daily_path(two_nights, night)]
