@@ -17,7 +17,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
-from sklearn.feature_extraction.text import TfidfTransformer
 
 from models.errors import (  # re-exported: the models' modules import them from here
     EmptyCorpusError,
@@ -301,4 +300,8 @@ def tfidf(matrix: sp.spmatrix | NDArray) -> sp.csr_matrix:
     -------
     scipy.sparse.csr_matrix of shape (n_documents, n_codewords), float64
     """
+    # Imported here: scikit-learn takes a second to import, and the nightly model stage, which
+    # imports this module, never weights by tf-idf.
+    from sklearn.feature_extraction.text import TfidfTransformer
+
     return sp.csr_matrix(TfidfTransformer().fit_transform(check_matrix(matrix)))

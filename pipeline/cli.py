@@ -135,7 +135,7 @@ def catalog(state: CliState) -> None:
 
     warehouse, _ = open_warehouse(state.root)
     with stage_run(warehouse, "catalog", refresh_catalog=False):
-        summary = build_catalog(warehouse)
+        summary = build_catalog(warehouse, force=True)
     click.echo(f"catalog {summary.path}: views over the lake for {len(summary.views)} tables, "
                f"empty tables for {len(summary.empty_tables)} without data yet")
 

@@ -27,7 +27,7 @@ from pipeline.workspace import StageRun, stage_run
 from warehouse.catalog import build_catalog
 from warehouse.errors import AwhError
 from warehouse.lake import Warehouse
-from warehouse.ledger import KEEP_NIGHTS, RunLedger
+from warehouse.ledger import RunLedger
 from warehouse.lock import WarehouseLock
 
 log = logging.getLogger(__name__)
@@ -131,7 +131,7 @@ def run_stage(warehouse_root: str | Path, stage: str, date: dt.date,
         raise PipelineError(f"unknown stage {stage!r}; the stages are {', '.join(STAGES)}")
     if stage == "catalog":
         with stage_run(warehouse, "catalog", date, refresh_catalog=False):
-            _catalog(warehouse, date)
+            _catalog(warehouse)
         return {}
     work = dict(_stages(config, inbox_of(warehouse, config, Path(inbox) if inbox else None),
                         ExecutorSpec(workers=config.ingest.workers)))
@@ -180,16 +180,15 @@ def _run_stages(warehouse: Warehouse, config: Config, date: dt.date, summary: Ni
         # Tonight's snapshot grew from a stale one: it is stale as well.
         summary.late = mark_late_data(warehouse, summary.late.dates, tonight=date)
     with stage_run(warehouse, "catalog", date, refresh_catalog=False, lock_held=True):
-        _catalog(warehouse, date)
+        _catalog(warehouse)
 
 
-def _catalog(warehouse: Warehouse, date: dt.date) -> None:
-    """The night's last stage: older nights' run records folded into their months' files
+def _catalog(warehouse: Warehouse) -> None:
+    """The night's last stage: the older run records folded into their months' files
     (:meth:`~warehouse.ledger.RunLedger.archive`), then the catalog rebuilt over the lake."""
-    folded = RunLedger(warehouse.runs_dir).archive(date)
+    folded = RunLedger(warehouse.runs_dir).archive()
     if folded:
-        log.info("folded %d run records of nights before %s into runs/archive", folded,
-                 date - dt.timedelta(days=KEEP_NIGHTS))
+        log.info("folded %d older run records into runs/archive", folded)
     build_catalog(warehouse)
 
 

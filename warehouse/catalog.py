@@ -10,6 +10,7 @@ deleted and rebuilt from the lake at any time.
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import time
@@ -23,7 +24,7 @@ import pyarrow as pa
 
 from warehouse.atomic import fsync_directory
 from warehouse.errors import WarehouseError
-from warehouse.file_schemas import CACHE_TABLE, FileSchemas
+from warehouse.file_schemas import FileSchemas
 from warehouse.lake import Warehouse
 from warehouse.ledger import ARCHIVE_DIR, RUN_SCHEMA
 from warehouse.sandbox import OutsideTheWarehouseError, check_statements, confine
@@ -84,41 +85,52 @@ def _create_view(con: duckdb.DuckDBPyConnection, name: str, sql: str) -> None:
         raise ViewError(name, str(err)) from err
 
 
-def build_catalog(warehouse: Warehouse) -> CatalogSummary:
-    """Rebuild ``catalog.duckdb`` from the lake alone; return what it holds.
+def build_catalog(warehouse: Warehouse, force: bool = False) -> CatalogSummary:
+    """Rebuild ``catalog.duckdb`` from the lake alone (unless it already holds exactly the
+    views the lake needs, and ``force`` is false); return what it holds.
 
     A view reads its files by name (``union_by_name``) only when their schemas differ (files
     written before a column was added): that makes DuckDB read the footer of every file of the
     table each time a query binds the view, a cost that grows with the history. Whether they
     differ is known from :mod:`warehouse.file_schemas`, which reads a partition's footers once.
+
+    A view's glob sees new partitions by itself, so the catalog of last night is still right
+    tonight unless a table gained or lost its first files or a second schema: the views planned
+    are compared with those the catalog was built with (``catalog_info.plan``), and a rebuild,
+    whose cost grows with the lake's partitions, happens only when they differ.
     """
     target = warehouse.catalog_path
+    schemas = FileSchemas.load(warehouse)
+    plan = {name: _view_kind(schemas.table_schemas(warehouse, name)) for name in TABLES}
+    plan["runs"] = "by_name" if any(warehouse.runs_dir.rglob("*.parquet")) else "empty"
+    schemas.save(warehouse)
+    views = tuple(name for name, kind in plan.items() if kind != "empty")
+    empty = tuple(name for name, kind in plan.items() if kind == "empty")
+    summary = CatalogSummary(target, views, empty)
+    signature = json.dumps(plan, sort_keys=True)
+    if not force and _catalog_plan(target) == (str(warehouse.root), signature):
+        return summary
     tmp = target.with_name(f".{target.name}.tmp-{uuid.uuid4().hex[:12]}")
-    views, empty = [], []
-    schemas = FileSchemas.of_rows(warehouse.root, _cached_schemas(target))
     try:
         con = duckdb.connect(str(tmp), config=_OFFLINE)
         try:
             for name in TABLES:
-                found = schemas.table_schemas(warehouse, name)
-                if found:
-                    by_name = ", union_by_name = true" if len(found) > 1 else ""
-                    glob = warehouse.table_glob(name)
-                    _create_view(
-                        con, name,
-                        f'CREATE VIEW "{name}" AS SELECT * FROM read_parquet({_quote(glob)}, '
-                        f"hive_partitioning = true, hive_types = {{'{PARTITION_COLUMN}': DATE}}"
-                        f"{by_name})"
-                    )
-                    views.append(name)
-                else:
+                if plan[name] == "empty":
                     _create_empty(con, name, TABLES[name].schema, partitioned=True)
-                    empty.append(name)
-            schemas.save(con)
-            runs_glob = warehouse.runs_dir / "**" / "*.parquet"
-            if any(warehouse.runs_dir.rglob("*.parquet")):
+                    continue
+                by_name = ", union_by_name = true" if plan[name] == "by_name" else ""
+                _create_view(
+                    con, name,
+                    f'CREATE VIEW "{name}" AS SELECT * FROM read_parquet('
+                    f"{_quote(warehouse.table_glob(name))}, hive_partitioning = true, "
+                    f"hive_types = {{'{PARTITION_COLUMN}': DATE}}{by_name})"
+                )
+            if plan["runs"] == "empty":
+                _create_empty(con, "runs", RUN_SCHEMA, partitioned=False)
+            else:
                 # The runs of a month's file and of single files (warehouse.ledger); a run in
                 # both (a fold stopped half way) is its single file's copy.
+                runs_glob = warehouse.runs_dir / "**" / "*.parquet"
                 _create_view(
                     con, "runs",
                     "CREATE VIEW runs AS SELECT * EXCLUDE (filename) FROM read_parquet("
@@ -126,12 +138,9 @@ def build_catalog(warehouse: Warehouse) -> CatalogSummary:
                     f"QUALIFY row_number() OVER (PARTITION BY run_id ORDER BY "
                     f"contains(filename, {_quote('/' + ARCHIVE_DIR + '/')}), filename) = 1"
                 )
-                views.append("runs")
-            else:
-                _create_empty(con, "runs", RUN_SCHEMA, partitioned=False)
-                empty.append("runs")
             con.execute("CREATE TABLE catalog_info AS SELECT ? AS warehouse_root, "
-                        "?::VARCHAR[] AS views", [str(warehouse.root), sorted(views)])
+                        "?::VARCHAR[] AS views, ? AS plan",
+                        [str(warehouse.root), sorted(views), signature])
         finally:
             con.close()
         os.replace(tmp, target)
@@ -139,7 +148,12 @@ def build_catalog(warehouse: Warehouse) -> CatalogSummary:
     finally:
         tmp.unlink(missing_ok=True)
         Path(f"{tmp}.wal").unlink(missing_ok=True)
-    return CatalogSummary(target, tuple(views), tuple(empty))
+    return summary
+
+
+def _view_kind(schemas: set[str]) -> str:
+    """``empty`` (no files), ``by_position`` (one schema) or ``by_name`` (several)."""
+    return "empty" if not schemas else "by_name" if len(schemas) > 1 else "by_position"
 
 
 def _catalog_rows(path: Path, sql: str) -> list[tuple] | None:
@@ -165,10 +179,10 @@ def _catalog_info(path: Path) -> tuple[str, list[str]] | None:
     return (rows[0][0], list(rows[0][1])) if rows else None
 
 
-def _cached_schemas(path: Path) -> list[tuple[str, int, int, list[str]]]:
-    """The partition schema rows kept in a catalog file (none if missing or unreadable)."""
-    return _catalog_rows(path, f"SELECT path, mtime_ns, inode, schema_hashes FROM {CACHE_TABLE}"
-                         ) or []
+def _catalog_plan(path: Path) -> tuple[str, str] | None:
+    """(warehouse root, plan of its views) recorded in a catalog file, or None."""
+    rows = _catalog_rows(path, "SELECT warehouse_root, plan FROM catalog_info")
+    return (rows[0][0], rows[0][1]) if rows else None
 
 
 def _tables_with_data(warehouse: Warehouse) -> list[str]:

@@ -144,6 +144,8 @@ def lake_remedy(path: Path) -> str:
 
 LEDGER_REMEDY = ("delete it: it is the record of one stage run, and what the run wrote is in the "
                  "lake (`awh status` then no longer lists that run)")
+ARCHIVE_REMEDY = ("delete it: it holds the records of a month's older stage runs, and what they "
+                  "wrote is in the lake (`awh status` then no longer lists them)")
 
 
 def snapshot_remedy(date: dt.date | None) -> str:

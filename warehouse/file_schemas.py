@@ -3,10 +3,11 @@
 The catalog needs to know whether the files of a table all share one schema: only if they do
 not (files written before a column was added) must its view read them by name, at a cost that
 grows with the number of files. Listing and reading every file at every catalog build would grow
-the same way, so the schemas are kept in the catalog itself (table ``catalog_partitions``), one
-row per partition directory, keyed by the directory's modification time and inode. Adding,
-replacing or removing a file in a partition (a rename into it, or a swap of the whole directory)
-changes that key, so only the partitions written since the last build are listed and read.
+the same way, so the schemas are kept in ``cache/catalog_partitions.parquet``, one row per
+partition directory, keyed by the directory's modification time and inode. Adding, replacing or
+removing a file in a partition (a rename into it, or a swap of the whole directory) changes that
+key, so only the partitions written since the last build are listed and read. The cache is
+derived data, replaced atomically: deleting it costs one read of every footer.
 """
 
 from __future__ import annotations
@@ -16,13 +17,14 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import duckdb
 import pyarrow as pa
+import pyarrow.parquet as pq
 
+from warehouse.atomic import atomic_write_with
 from warehouse.damage import DamagedFileError, read_footer
 from warehouse.lake import Warehouse, parse_partition_name
 
-CACHE_TABLE = "catalog_partitions"
+CACHE_FILE = "catalog_partitions.parquet"
 DAMAGED = "damaged"
 _HASH_VERSION = "1"  # bump when _schema_hash changes, so that older fingerprints are not used
 
@@ -59,6 +61,17 @@ class FileSchemas:
         return cls(root, {(p, m, i): tuple(h) for p, m, i, h in rows
                           if all(x.startswith(f"{_HASH_VERSION}-") for x in h)})
 
+    @classmethod
+    def load(cls, warehouse: Warehouse) -> FileSchemas:
+        """What the last build kept in :func:`cache_path` (nothing if missing or unreadable)."""
+        try:
+            table = pq.read_table(cache_path(warehouse))
+            rows = list(zip(*(table[c].to_pylist() for c in
+                              ("path", "mtime_ns", "inode", "schema_hashes")), strict=True))
+        except (OSError, KeyError, pa.ArrowException):
+            rows = []
+        return cls.of_rows(warehouse.root, rows)
+
     def table_schemas(self, warehouse: Warehouse, table: str) -> set[str]:
         """The schema fingerprints of the table's data files (empty: it has none).
 
@@ -82,8 +95,11 @@ class FileSchemas:
                 found.update(self.seen[key])
         return found - {DAMAGED} or found
 
-    def save(self, con: duckdb.DuckDBPyConnection) -> None:
-        """Write the fingerprints of the partitions seen in this build into the new catalog."""
+    def save(self, warehouse: Warehouse) -> None:
+        """Keep the fingerprints of the partitions seen in this build for the next one
+        (written only when they differ from what was loaded)."""
+        if self.seen.keys() == self.known.keys():
+            return
         seen = sorted(self.seen.items())
         table = pa.table({
             "path": pa.array([k[0] for k, _ in seen], pa.string()),
@@ -91,9 +107,13 @@ class FileSchemas:
             "inode": pa.array([k[2] for k, _ in seen], pa.int64()),
             "schema_hashes": pa.array([list(h) for _, h in seen], pa.list_(pa.string())),
         })
-        con.register("_partitions", table)
-        con.execute(f"CREATE TABLE {CACHE_TABLE} AS SELECT * FROM _partitions")
-        con.unregister("_partitions")
+        path = cache_path(warehouse)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_with(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def cache_path(warehouse: Warehouse) -> Path:
+    return warehouse.root / "cache" / CACHE_FILE
 
 
 def _partition_hashes(directory: str) -> tuple[str, ...]:

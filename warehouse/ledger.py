@@ -6,8 +6,8 @@ A run is written when it starts (status ``running``) and rewritten when it ends 
 interrupted too.
 
 A year of nights is thousands of runs, and a file each would make every reader of the ledger
-open thousands of files. So the nightly catalog stage folds the records of nights more than
-:data:`KEEP_NIGHTS` back into one file per month, ``runs/archive/<YYYY-MM>.parquet``
+open thousands of files. So the nightly catalog stage folds every record but the newest
+:data:`KEEP_RECORDS` into one file per month of their start, ``runs/archive/<YYYY-MM>.parquet``
 (:meth:`RunLedger.archive`). It writes the month's file first and deletes the folded records
 after, so a stop in between leaves a record in both places, never in neither; readers take the
 single file's copy of a run found twice.
@@ -32,13 +32,13 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from warehouse.atomic import atomic_write_with
-from warehouse.damage import LEDGER_REMEDY, DamagedFileError, read_lake_file
+from warehouse.damage import ARCHIVE_REMEDY, LEDGER_REMEDY, DamagedFileError, read_lake_file
 from warehouse.tables import TIMESTAMP
 from warehouse.write_errors import reported_writes
 
 ARCHIVE_DIR = "archive"
-KEEP_NIGHTS = 7
-"""Nights whose runs keep a file each; older ones are in their month's file."""
+KEEP_RECORDS = 120
+"""Run records kept in a file each (a fortnight of nights); older ones are in their month's."""
 
 RUN_SCHEMA = pa.schema(
     [
@@ -191,35 +191,30 @@ class RunLedger:
         file's copy)."""
         singles = sorted(self.runs_dir.glob("*.parquet")) if self.runs_dir.is_dir() else []
         months = sorted(self.archive_dir.glob("*.parquet")) if self.archive_dir.is_dir() else []
-        tables = [read_lake_file(path, RUN_SCHEMA, LEDGER_REMEDY) for path in months + singles]
+        tables = [read_lake_file(path, RUN_SCHEMA, ARCHIVE_REMEDY) for path in months]
+        tables += [read_lake_file(path, RUN_SCHEMA, LEDGER_REMEDY) for path in singles]
         return _one_per_run(tables)
 
-    def archive(self, tonight: dt.date, now_ns: int | None = None) -> int:
-        """Fold the records of nights before ``tonight`` - :data:`KEEP_NIGHTS` (and of runs
-        without a night that started more than :data:`KEEP_NIGHTS` days before ``now_ns``) into
-        their month's file; return how many were folded. A damaged record is left where it is,
-        for ``awh check`` to name."""
-        now_ns = time.time_ns() if now_ns is None else now_ns
-        oldest_night = tonight - dt.timedelta(days=KEEP_NIGHTS)
-        oldest_ns = now_ns - KEEP_NIGHTS * 86_400 * 10**9
+    def archive(self, keep: int | None = None) -> int:
+        """Fold every record but the newest ``keep`` (:data:`KEEP_RECORDS`) into the file of
+        the month its run started in; return how many were folded.
+
+        Which records are newest, and their months, come from the file names (a run id starts
+        with its start time), so only the records folded are read. A damaged record is left
+        where it is, for ``awh check`` to name.
+        """
+        keep = KEEP_RECORDS if keep is None else keep
+        singles = sorted(self.runs_dir.glob("*.parquet")) if self.runs_dir.is_dir() else []
         by_month: dict[str, list[tuple[Path, pa.Table]]] = {}
-        for path in sorted(self.runs_dir.glob("*.parquet")) if self.runs_dir.is_dir() else []:
+        for path in singles[:max(len(singles) - keep, 0)]:
             try:
                 table = read_lake_file(path, RUN_SCHEMA, LEDGER_REMEDY)
             except (DamagedFileError, FileNotFoundError):
                 continue
-            night = table["partition_date"][0].as_py() if table.num_rows else None
-            started = table["started_ns"][0].as_py() if table.num_rows else None
-            if night is not None and night < oldest_night:
-                month = night.strftime("%Y-%m")
-            elif night is None and started is not None and started < oldest_ns:
-                month = dt.datetime.fromtimestamp(started / 1e9, dt.UTC).strftime("%Y-%m")
-            else:
-                continue
-            by_month.setdefault(month, []).append((path, table))
+            by_month.setdefault(_start_month(path.stem, table), []).append((path, table))
         for month, folded in sorted(by_month.items()):
             target = self.archive_dir / f"{month}.parquet"
-            tables = [read_lake_file(target, RUN_SCHEMA, LEDGER_REMEDY)] if target.is_file() \
+            tables = [read_lake_file(target, RUN_SCHEMA, ARCHIVE_REMEDY)] if target.is_file() \
                 else []
             merged = _one_per_run(tables + [table for _, table in folded])
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -228,6 +223,16 @@ class RunLedger:
             for path, _ in folded:
                 path.unlink(missing_ok=True)
         return sum(len(folded) for folded in by_month.values())
+
+
+def _start_month(run_id: str, record: pa.Table) -> str:
+    """``YYYY-MM`` of a run's start: its id's prefix (``YYYYMMDDTHHMMSS``), else its record."""
+    try:
+        return dt.datetime.strptime(run_id[:15], "%Y%m%dT%H%M%S").strftime("%Y-%m")
+    except ValueError:
+        started = record["started_ns"][0].as_py() if record.num_rows else None
+        return (dt.datetime.fromtimestamp(started / 1e9, dt.UTC).strftime("%Y-%m")
+                if started is not None else "undated")
 
 
 def _one_per_run(tables: list[pa.Table]) -> pa.Table:

@@ -21,6 +21,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from warehouse.damage import (
+    ARCHIVE_REMEDY,
     LEDGER_REMEDY,
     UNREADABLE,
     Damage,
@@ -29,7 +30,7 @@ from warehouse.damage import (
     read_footer,
 )
 from warehouse.lake import PARTITION_FILE, Warehouse
-from warehouse.ledger import RUN_SCHEMA
+from warehouse.ledger import ARCHIVE_DIR, RUN_SCHEMA
 from warehouse.tables import TABLES, TableSpec
 
 CATALOG_REMEDY = "rebuild it with `awh catalog` (the next `awh sql` rebuilds it too)"
@@ -143,7 +144,8 @@ def check_ledger(warehouse: Warehouse, deep: bool = False) -> FileCheck:
     files = sorted(warehouse.runs_dir.rglob("*.parquet")) if warehouse.runs_dir.is_dir() else []
     for path in files:
         result.files += 1
-        damage = check_file(path, None, deep, LEDGER_REMEDY)
+        archived = path.parent.name == ARCHIVE_DIR
+        damage = check_file(path, None, deep, ARCHIVE_REMEDY if archived else LEDGER_REMEDY)
         if damage is not None:
             result.damage.append(damage)
     result.tables = 1 if files else 0

@@ -160,25 +160,21 @@ def test_object_parameters_reach_the_learner() -> None:
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGKILL], ids=lambda s: s.name)
 def test_a_stop_in_the_objects_stage_then_a_rerun_learns_the_clean_map(
-        logs: Path, tmp_path: Path, signum: signal.Signals) -> None:
+        logs: Path, learned: tuple[Warehouse, str], tmp_path: Path,
+        signum: signal.Signals) -> None:
     """The night's objects stage (it runs only when the configuration learns key objects, so
     test_signals, whose days have no sweeps, leaves it to this file) stopped right after it
     writes the map: SIGTERM ends it cleanly, SIGKILL leaves its row running; either way the
-    lock is free and the stage run again writes what a clean run writes."""
+    lock is free and the stage run again writes what a clean run writes (``learned``'s map:
+    the same logs and objects settings)."""
     from .test_signals import _STOP_AT
 
-    def new(name: str) -> Warehouse:
-        config = tmp_path / "awh.toml"
-        config.write_text('[objects]\nsource = "learned"\nmin_support = 5\n[ingest]\n'
-                          "quiet_period_s = 0\n", encoding="utf-8")
-        run_awh("init", "--config", str(config), warehouse=tmp_path / name, check=True)
-        return Warehouse(tmp_path / name)
-
-    clean = new("clean")
-    run_awh("ingest", str(logs), warehouse=clean.root, check=True)
-    run_awh("objects", "--date", DAY.isoformat(), warehouse=clean.root, check=True)
-
-    wh = new("stopped")
+    clean, _ = learned
+    config = tmp_path / "awh.toml"
+    config.write_text('[objects]\nsource = "learned"\nmin_support = 5\n[ingest]\n'
+                      "quiet_period_s = 0\n", encoding="utf-8")
+    run_awh("init", "--config", str(config), warehouse=tmp_path / "stopped", check=True)
+    wh = Warehouse(tmp_path / "stopped")
     fired = tmp_path / "fired"
     stopped = subprocess.run(
         [sys.executable, "-c", _STOP_AT, "objects", signum.name,

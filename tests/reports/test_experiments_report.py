@@ -18,6 +18,7 @@ from reports.index import experiments_path
 from warehouse.catalog import query
 from warehouse.lake import Warehouse
 
+from ..conftest import invoke_awh
 from .conftest import awh
 
 
@@ -25,10 +26,12 @@ from .conftest import awh
 def with_experiments(two_nights, tmp_path_factory) -> Warehouse:
     root = tmp_path_factory.mktemp("experiments") / "wh"
     shutil.copytree(two_nights.root, root, ignore=shutil.ignore_patterns("reports"))
-    awh("experiment", "exp1", "--seeds", "0,1", warehouse=root)
+    # In this process (the real command line through click's runner): five experiments in
+    # child processes would spend half a minute importing.
+    invoke_awh("experiment", "exp1", "--seeds", "0,1", warehouse=root)
     for name in ("exp2a", "exp2b", "exp3"):
-        awh("experiment", name, warehouse=root)
-    awh("experiment", "vbstudy", "--seeds", "0,1", warehouse=root)
+        invoke_awh("experiment", name, warehouse=root)
+    invoke_awh("experiment", "vbstudy", "--seeds", "0,1", warehouse=root)
     awh("report", "experiments", warehouse=root)
     return Warehouse(root)
 

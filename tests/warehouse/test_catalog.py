@@ -9,6 +9,7 @@ import pyarrow as pa
 import pytest
 
 from warehouse.catalog import QueryError, build_catalog, query
+from warehouse.file_schemas import FileSchemas
 from warehouse.lake import Warehouse
 from warehouse.sandbox import QueryRefusedError
 from warehouse.tables import TABLES
@@ -39,6 +40,43 @@ def test_catalog_rebuilt_from_the_lake_after_deletion(warehouse: Warehouse) -> N
                              "ORDER BY date").to_pylist()
     assert after == before
     assert [row["n"] for row in after] == [3, 5]
+
+
+def test_the_catalog_is_rebuilt_only_when_its_views_would_change(warehouse: Warehouse
+                                                                    ) -> None:
+    """A new partition of a table with views needs no rebuild (the view's glob finds it); a
+    table's first files, or a second schema in its files, do; ``force`` always does."""
+    def built() -> tuple[int, int]:
+        info = warehouse.catalog_path.stat()
+        return info.st_ino, info.st_mtime_ns
+
+    _fill(warehouse)
+    build_catalog(warehouse)
+    first = built()
+    warehouse.write_partition("codeword_counts", "2026-12-09", pa.table({
+        "doc_id": ["late"], "codeword_id": [1], "count": [4]}))
+    summary = build_catalog(warehouse)
+    assert built() == first and "codeword_counts" in summary.views
+    assert query(warehouse, "SELECT sum(count) AS n FROM codeword_counts").to_pylist() == [
+        {"n": 12}]
+    assert "topic_words" in summary.empty_tables
+    warehouse.write_partition("topic_words", "2026-12-09", pa.table({
+        "run_id": ["vb:2026-12-09"], "topic_id": pa.array([0], pa.int32()),
+        "codeword_id": [1], "weight": [0.5]}))
+    summary = build_catalog(warehouse)
+    assert built() != first and "topic_words" in summary.views
+    second = built()
+    old = warehouse.partition_dir("codeword_counts", "2026-12-01")
+    old.mkdir(parents=True)
+    import pyarrow.parquet as pq
+
+    pq.write_table(pa.table({"doc_id": ["old"], "codeword_id": pa.array([9], pa.int32())}),
+                   old / "part-0.parquet")
+    build_catalog(warehouse)
+    assert built() != second and "union_by_name" in _view_sql(warehouse, "codeword_counts")
+    third = built()
+    build_catalog(warehouse, force=True)
+    assert built() != third
 
 
 def test_query_rebuilds_a_missing_catalog(warehouse: Warehouse) -> None:
@@ -110,15 +148,8 @@ def test_views_read_by_name_only_where_file_schemas_differ(warehouse: Warehouse)
     assert got == [{"doc_id": "old", "count": None}]
     assert query(warehouse, "SELECT sum(count) AS n FROM codeword_counts").to_pylist() == [
         {"n": 8}]
-    # The schemas read are kept in the catalog, one row per partition directory.
-    import duckdb
-
-    con = duckdb.connect(str(warehouse.catalog_path), read_only=True)
-    try:
-        kept = dict(con.execute("SELECT path, len(schema_hashes) FROM catalog_partitions"
-                                ).fetchall())
-    finally:
-        con.close()
+    # The schemas read are kept for the next build, one row per partition directory.
+    kept = {key[0]: len(hashes) for key, hashes in FileSchemas.load(warehouse).known.items()}
     partitions = {f"lake/{name}/date={d}": 1 for name in TABLES for d in warehouse.partitions(name)}
     assert kept == partitions
     # Rewriting the old partition with today's schema makes the view read by position again.

@@ -17,7 +17,7 @@ import pytest
 
 from warehouse.catalog import QueryError, build_catalog, query
 from warehouse.damage import DamagedFileError
-from warehouse.file_schemas import CACHE_TABLE, FileSchemas
+from warehouse.file_schemas import FileSchemas
 from warehouse.lake import Warehouse
 from warehouse.ledger import RunLedger
 from warehouse.lock import LockLostError, WarehouseLock, require_held_here
@@ -182,15 +182,7 @@ def test_the_catalog_is_built_beside_a_damaged_file(warehouse: Warehouse) -> Non
     with pytest.raises(QueryError, match=str(path)):
         query(warehouse, "SELECT sum(count) FROM codeword_counts")
     # The damaged partition's schema is not reused: the next build reads it again.
-    import duckdb
-
-    con = duckdb.connect(str(warehouse.catalog_path), read_only=True)
-    try:
-        rows = con.execute(f"SELECT path, mtime_ns, inode, schema_hashes FROM {CACHE_TABLE}"
-                           ).fetchall()
-    finally:
-        con.close()
-    reused = {key[0] for key in FileSchemas.of_rows(warehouse.root, rows).known}
+    reused = {key[0] for key in FileSchemas.load(warehouse).known}
     assert reused == {"lake/codeword_counts/date=2026-12-06"}
 
 

@@ -1,29 +1,39 @@
-"""The run ledger's months' files: old nights' records folded, nothing lost or doubled."""
+"""The run ledger's months' files: older records folded, nothing lost or doubled."""
 
 from __future__ import annotations
 
 import datetime as dt
 import shutil
+from dataclasses import replace
 
 import pyarrow.parquet as pq
+import pytest
 
 from warehouse.catalog import build_catalog, query
+from warehouse.damage import ARCHIVE_REMEDY, DamagedFileError
 from warehouse.lake import Warehouse
-from warehouse.ledger import KEEP_NIGHTS, RunLedger
+from warehouse.ledger import RunLedger
+from warehouse.verify import check_ledger
 
-TONIGHT = dt.date(2026, 3, 10)
+MONTHS = ("2026-01", "2026-02", "2026-03")
 
 
-def _nights_of_runs(ledger: RunLedger) -> None:
-    """Two stages a night from January 20 to tonight, a failed one, and a run without a night."""
-    night = dt.date(2026, 1, 20)
-    while night <= TONIGHT:
-        for stage in ("transform", "model"):
-            run = ledger.start(stage, night, input_fingerprint=f"{stage}-{night}")
-            ledger.finish(run, {"rows": night.day},
-                          error="no documents" if night.day == 31 and stage == "model" else None)
-        night += dt.timedelta(days=1)
-    ledger.finish(ledger.start("objects_import"))
+def _runs(ledger: RunLedger, per_month: int = 30) -> None:
+    """Two stages a night over three months (their start times set, as if run then), a failed
+    one, and a run without a night."""
+    record = ledger.start("transform")
+    for k in range(3 * per_month):
+        month, day = divmod(k, per_month)
+        night = dt.date(2026, month + 1, day % 28 + 1)
+        started = dt.datetime(2026, month + 1, day % 28 + 1, 3, 0, k % 60, tzinfo=dt.UTC)
+        ns = int(started.timestamp() * 1e9)
+        for n, stage in enumerate(("transform", "model")):
+            run = replace(record, run_id=f"{started:%Y%m%dT%H%M%S}-{stage}-{k:08x}",
+                          stage=stage, partition_date=night, started_ns=ns + n)
+            ledger._write(run)
+            ledger.finish(run, {"rows": k}, error="no documents" if k == 31 and n else None)
+    (ledger.runs_dir / f"{record.run_id}.parquet").unlink()
+    ledger.finish(ledger.start("objects_import"))  # started now: the newest
 
 
 def _sql_runs(warehouse: Warehouse) -> list[dict]:
@@ -31,38 +41,33 @@ def _sql_runs(warehouse: Warehouse) -> list[dict]:
     return query(warehouse, "SELECT * FROM runs ORDER BY started_ns, run_id").to_pylist()
 
 
-def test_old_nights_fold_into_months_and_read_as_before(warehouse: Warehouse) -> None:
+def test_older_records_fold_into_months_and_read_as_before(warehouse: Warehouse) -> None:
     ledger = RunLedger(warehouse.runs_dir)
-    _nights_of_runs(ledger)
+    _runs(ledger)
     before, sql_before = ledger.read(), _sql_runs(warehouse)
-    assert len(sql_before) == before.num_rows == 2 * 50 + 1
+    assert len(sql_before) == before.num_rows == 2 * 90 + 1
 
-    folded = ledger.archive(TONIGHT)
-    oldest_kept = TONIGHT - dt.timedelta(days=KEEP_NIGHTS)
-    kept = [r for r in before.to_pylist() if r["partition_date"] is None
-            or r["partition_date"] >= oldest_kept]
-    assert folded == before.num_rows - len(kept)  # the undated run started just now: kept
-    assert sorted(p.name for p in ledger.archive_dir.iterdir()) == [
-        "2026-01.parquet", "2026-02.parquet", "2026-03.parquet"]
-    assert len(list(warehouse.runs_dir.glob("*.parquet"))) == len(kept)
+    assert ledger.archive(keep=50) == before.num_rows - 50
+    names = sorted(p.stem for p in warehouse.runs_dir.glob("*.parquet"))
+    assert names == sorted(before["run_id"].to_pylist())[-50:]  # the newest kept
+    assert sorted(p.stem for p in ledger.archive_dir.iterdir()) == list(MONTHS)
+    for month in MONTHS:  # each run in the month it started
+        archived = pq.read_table(ledger.archive_dir / f"{month}.parquet")
+        assert {r[:6] for r in archived["run_id"].to_pylist()} == {month.replace("-", "")}
     assert ledger.read().equals(before)
     assert _sql_runs(warehouse) == sql_before
-    assert ledger.archive(TONIGHT) == 0  # nothing left to fold
-
-    # A week later (by the clock), the undated run is folded too, into the month it started.
-    later = ledger.archive(TONIGHT, now_ns=before["started_ns"][-1].as_py()
-                           + (KEEP_NIGHTS + 1) * 86_400 * 10**9)
-    assert later == 1 and ledger.read().equals(before)
+    assert ledger.archive(keep=50) == 0  # nothing left to fold
+    assert ledger.archive(keep=10) == 40 and ledger.read().equals(before)
 
 
 def test_a_fold_stopped_half_way_reads_each_run_once(warehouse: Warehouse) -> None:
     """The month's file written, the folded records not yet deleted: both copies are there,
     and a record rewritten since (a run that ended after all) wins over its archived copy."""
     ledger = RunLedger(warehouse.runs_dir)
-    _nights_of_runs(ledger)
+    _runs(ledger)
     singles = {p.name: p.read_bytes() for p in warehouse.runs_dir.glob("*.parquet")}
     before = ledger.read()
-    ledger.archive(TONIGHT)
+    ledger.archive(keep=20)
     for name, data in singles.items():  # as if the deletions never happened
         (warehouse.runs_dir / name).write_bytes(data)
     assert ledger.read().equals(before)
@@ -75,10 +80,9 @@ def test_a_fold_stopped_half_way_reads_each_run_once(warehouse: Warehouse) -> No
                                     [["interrupted"]]), path)
     statuses = {r["run_id"]: r["status"] for r in ledger.read().to_pylist()}
     assert statuses[first["run_id"]] == "interrupted" and len(statuses) == before.num_rows
-    sql = {r["run_id"]: r["status"] for r in _sql_runs(warehouse)}
-    assert sql == statuses
+    assert {r["run_id"]: r["status"] for r in _sql_runs(warehouse)} == statuses
     # The next fold takes the rewritten copy into the month's file.
-    ledger.archive(TONIGHT)
+    ledger.archive(keep=20)
     assert {r["run_id"]: r["status"] for r in ledger.read().to_pylist()} == statuses
     assert not path.exists()
 
@@ -89,6 +93,18 @@ def test_a_damaged_record_is_left_for_check(warehouse: Warehouse, tmp_path) -> N
     damaged = warehouse.runs_dir / f"{run.run_id}.parquet"
     shutil.copy(damaged, tmp_path / "whole.parquet")
     damaged.write_bytes(damaged.read_bytes()[:40])
-    assert ledger.archive(TONIGHT) == 0
+    assert ledger.archive(keep=0) == 0
     assert damaged.read_bytes() != (tmp_path / "whole.parquet").read_bytes()
     assert not ledger.archive_dir.exists()
+
+
+def test_a_damaged_months_file_is_named_with_what_to_do(warehouse: Warehouse) -> None:
+    ledger = RunLedger(warehouse.runs_dir)
+    _runs(ledger, per_month=3)
+    ledger.archive(keep=2)
+    month = ledger.archive_dir / f"{MONTHS[0]}.parquet"
+    month.write_bytes(month.read_bytes()[:60])
+    [damage] = check_ledger(warehouse).damage
+    assert damage.path == month and damage.remedy == ARCHIVE_REMEDY
+    with pytest.raises(DamagedFileError, match="month's older stage runs"):
+        ledger.read()
