@@ -19,8 +19,9 @@ resident set over the parent's at the fork, since both share the parent's pages.
 ``--every`` nights: each stage's seconds and peak MiB, the model's vocabulary, the codewords its
 low-pass filter holds back, and the snapshot's size; then night N over night 2 (night 1 seeds
 with Gibbs, night 2 is the first online update), per stage, as medians of the first and last
-five nights, beside the goals (issue 18: at most 1.3 in time and in peak memory; a year of
-snapshots at most 2 GB on disk). Asserts nothing; the machine is shared, so quote medians.
+five nights and of fifteen, beside the goals (issue 18: at most 1.3 in time and in peak memory;
+a year of snapshots at most 2 GB on disk). With ``--keep DIR``, every night's figures are left
+in ``DIR/figures.jsonl``. Asserts nothing; the machine is shared, so quote medians.
 """
 
 from __future__ import annotations
@@ -224,6 +225,9 @@ def main() -> None:
                                            f"{row.get(s + ' MiB', 0):13.0f}" for s in STAGES)
                       + f"{vocabulary:>11,}{held:>10,}{size / 1e6:12.2f}")
         _print_goals(warehouse, figures)
+        if args.keep is not None:  # every night's figures, for another look
+            (base / "figures.jsonl").write_text(
+                "".join(json.dumps(row, default=float) + "\n" for row in figures))
         if args.keep is None:
             shutil.rmtree(base / "logs", ignore_errors=True)
 
@@ -239,28 +243,32 @@ def _ledger_seconds(warehouse: Warehouse, date: dt.date) -> dict[str, float]:
 
 def _print_goals(warehouse: Warehouse, figures: list[dict[str, float]]) -> None:
     synthetic = figures[SIMULATED:]
-    if len(synthetic) < 10:
-        print("(ratios need at least 10 synthetic nights)")
+    if len(synthetic) < 30:
+        print("(ratios need at least 30 synthetic nights)")
         return
     last = len(figures)
-    tail = figures[-5:]
     # The held-back codewords fill their window (vb.pending_nights, 30) over the first month,
     # by design: compare with the first synthetic nights, and with the first after the window.
     references = [(SIMULATED, "the first synthetic nights")]
-    if last >= 30 + 15:
+    if last >= 30 + 5 + 30:
         references.append((30 + 5, "the first nights after the held-back window filled"))
-    for start, what in references:
-        head = figures[start:start + 5]
-        print(f"median of nights {last - 4}-{last} / nights {start + 1}-{start + 5}, {what} "
-              f"(goal: at most {GOALS['time']} in time and in memory)")
-        for stage in STAGES:
-            ratios = []
-            for unit in ("s", "MiB"):
-                key = f"{stage} {unit}"
-                first = statistics.median(r[key] for r in head)
-                ratios.append(statistics.median(r[key] for r in tail) / first if first else
-                              float("nan"))
-            print(f"  {stage:<11} time {ratios[0]:.2f}  peak memory {ratios[1]:.2f}")
+    # Five nights (the goal's figure), and fifteen: on a shared machine a busy quarter of an
+    # hour moves a median of five.
+    for width in (5, 15):
+        tail = figures[-width:]
+        for start, what in references:
+            head = figures[start:start + width]
+            print(f"median of nights {last - width + 1}-{last} / nights {start + 1}-"
+                  f"{start + width}, {what} (goal: at most {GOALS['time']} in time and in "
+                  "memory)")
+            for stage in STAGES:
+                ratios = []
+                for unit in ("s", "MiB"):
+                    key = f"{stage} {unit}"
+                    first = statistics.median(r[key] for r in head)
+                    ratios.append(statistics.median(r[key] for r in tail) / first if first
+                                  else float("nan"))
+                print(f"  {stage:<11} time {ratios[0]:.2f}  peak memory {ratios[1]:.2f}")
     total = sum(p.stat().st_size for p in (warehouse.root / "models").rglob("*") if p.is_file())
     print(f"snapshots (every night kept whole): {total / 1e9:.2f} GB for {last} nights, "
           f"{total / last * 365 / 1e9:.2f} GB a year at this rate (goal: at most "

@@ -7,7 +7,7 @@ interrupted too.
 
 A year of nights is thousands of runs, and a file each would make every reader of the ledger
 open thousands of files. So the nightly catalog stage folds every record but the newest
-:data:`KEEP_RECORDS` into one file per month of their start, ``runs/archive/<YYYY-MM>.parquet``
+:data:`KEEP_RECORDS` into one file per month of their nights, ``runs/archive/<YYYY-MM>.parquet``
 (:meth:`RunLedger.archive`). It writes the month's file first and deletes the folded records
 after, so a stop in between leaves a record in both places, never in neither; readers take the
 single file's copy of a run found twice.
@@ -197,10 +197,10 @@ class RunLedger:
 
     def archive(self, keep: int | None = None) -> int:
         """Fold every record but the newest ``keep`` (:data:`KEEP_RECORDS`) into the file of
-        the month its run started in; return how many were folded.
+        its night's month; return how many were folded.
 
-        Which records are newest, and their months, come from the file names (a run id starts
-        with its start time), so only the records folded are read. A damaged record is left
+        Which records are newest comes from the file names (a run id starts with its start
+        time), so only the records folded are read. A damaged record is left
         where it is, for ``awh check`` to name.
         """
         keep = KEEP_RECORDS if keep is None else keep
@@ -211,7 +211,7 @@ class RunLedger:
                 table = read_lake_file(path, RUN_SCHEMA, LEDGER_REMEDY)
             except (DamagedFileError, FileNotFoundError):
                 continue
-            by_month.setdefault(_start_month(path.stem, table), []).append((path, table))
+            by_month.setdefault(_month(path.stem, table), []).append((path, table))
         for month, folded in sorted(by_month.items()):
             target = self.archive_dir / f"{month}.parquet"
             tables = [read_lake_file(target, RUN_SCHEMA, ARCHIVE_REMEDY)] if target.is_file() \
@@ -225,8 +225,12 @@ class RunLedger:
         return sum(len(folded) for folded in by_month.values())
 
 
-def _start_month(run_id: str, record: pa.Table) -> str:
-    """``YYYY-MM`` of a run's start: its id's prefix (``YYYYMMDDTHHMMSS``), else its record."""
+def _month(run_id: str, record: pa.Table) -> str:
+    """``YYYY-MM`` of a run's night, or of its start for a run without one (its id's prefix,
+    ``YYYYMMDDTHHMMSS``, else its record): a backfill of old nights joins their month."""
+    night = record["partition_date"][0].as_py() if record.num_rows else None
+    if night is not None:
+        return night.strftime("%Y-%m")
     try:
         return dt.datetime.strptime(run_id[:15], "%Y%m%dT%H%M%S").strftime("%Y-%m")
     except ValueError:

@@ -47,7 +47,9 @@ STOP_AFTER = {
     "model": "pipeline.model:_save",  # the snapshot in, its tables not
     "activities": "warehouse.lake:Warehouse.write_partition",  # all in, the row still running
     "report": "pipeline.reporting:_write",  # the day's report in, the index not
-    "catalog": "warehouse.catalog:_create_view",  # a temporary catalog half built
+    # The partitions' schemas kept, the catalog not yet checked (it is rebuilt only when its
+    # views change, so no view need be made tonight).
+    "catalog": "warehouse.file_schemas:FileSchemas.save",
 }
 # objects runs only when the configuration learns key objects, from sweeps these days lack:
 # test_objects stops that stage.

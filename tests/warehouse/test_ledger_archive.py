@@ -51,7 +51,7 @@ def test_older_records_fold_into_months_and_read_as_before(warehouse: Warehouse)
     names = sorted(p.stem for p in warehouse.runs_dir.glob("*.parquet"))
     assert names == sorted(before["run_id"].to_pylist())[-50:]  # the newest kept
     assert sorted(p.stem for p in ledger.archive_dir.iterdir()) == list(MONTHS)
-    for month in MONTHS:  # each run in the month it started
+    for month in MONTHS:  # each run in its night's month (here, the month it started in)
         archived = pq.read_table(ledger.archive_dir / f"{month}.parquet")
         assert {r[:6] for r in archived["run_id"].to_pylist()} == {month.replace("-", "")}
     assert ledger.read().equals(before)
