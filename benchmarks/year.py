@@ -224,10 +224,10 @@ def main() -> None:
                 print(f"{n:>5} " + "".join(f"{row.get(s + ' s', 0):12.2f}"
                                            f"{row.get(s + ' MiB', 0):13.0f}" for s in STAGES)
                       + f"{vocabulary:>11,}{held:>10,}{size / 1e6:12.2f}")
-        _print_goals(warehouse, figures)
         if args.keep is not None:  # every night's figures, for another look
             (base / "figures.jsonl").write_text(
                 "".join(json.dumps(row, default=float) + "\n" for row in figures))
+        _print_goals(warehouse, figures)
         if args.keep is None:
             shutil.rmtree(base / "logs", ignore_errors=True)
 
