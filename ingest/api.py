@@ -68,6 +68,10 @@ def read_source(source: Source, options: IngestOptions, sha256: str | None = Non
         from ingest.leeds import read_leeds
 
         return read_leeds(result, options)
+    if source.format is SourceFormat.CAD120:
+        from ingest.cad120 import read_cad120
+
+        return read_cad120(result, options)
     if source.format is SourceFormat.ANNOTATIONS:
         from ingest.annotations_csv import read_annotations_csv
 

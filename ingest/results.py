@@ -1,6 +1,7 @@
 """What reading a source gives back: its bronze tables, dated, and its ``raw_files`` row.
 
-Every reader (:mod:`ingest.api` for logs, :mod:`ingest.leeds`, :mod:`ingest.annotations_csv`)
+Every reader (:mod:`ingest.api` for logs, :mod:`ingest.leeds`, :mod:`ingest.cad120`,
+:mod:`ingest.annotations_csv`)
 collects rows into a :class:`SourceResult` and ends with :func:`finish`, which builds the
 tables, masks missing joints, adds each row's local ``date`` and the source's ledger row. The
 readers import this module, not the dispatcher that picks them.
@@ -128,11 +129,15 @@ def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
     """Turn collected rows into tables with their ``date`` column, and the raw_files row.
 
     ``dated`` holds tables that already carry their ``date`` (a Leeds folder's annotations).
+    ``rows["_<table>_fast"]`` and ``rows["_skeleton_joints_tables"]`` hold whole Arrow tables
+    of a table's schema, for readers that build columns rather than rows.
     """
     tables: dict[str, pa.Table] = {}
     skeleton_parts = [_mask_missing_joints(pa.Table.from_pylist(
         rows["skeleton_joints"], schema=TABLES["skeleton_joints"].schema))] \
         if rows.get("skeleton_joints") else []
+    # Whole tables of the skeleton_joints schema (a dataset reader's columns), masked alike.
+    skeleton_parts += [_mask_missing_joints(t) for t in rows.get("_skeleton_joints_tables", [])]
     if rows.get("_skeleton_fast"):
         skeleton_parts.insert(0, _skeleton_table(result.file_id, rows["_skeleton_fast"]))
     if skeleton_parts:
@@ -141,7 +146,8 @@ def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
         joined = skeleton_parts[0] if len(skeleton_parts) == 1 else pa.concat_tables(
             [t.cast(TABLES["skeleton_joints"].schema) for t in skeleton_parts])
         tables["skeleton_joints"] = joined
-    for name in ("tf", "robot_poses", "joint_states", "images", "point_clouds"):
+    for name in ("tf", "robot_poses", "joint_states", "images", "point_clouds",
+                 "object_tracks"):
         schema = TABLES[name].schema
         parts = [t.cast(schema) for t in rows.get(f"_{name}_fast", [])]
         if rows.get(name):

@@ -1,9 +1,11 @@
 """Finding sources under the paths a user gives, and telling their format by content and layout.
 
 A *source* is one unit of ingest with its own ``file_id``: an MCAP file, a ROS 1 bag, a rosbag2
-folder (``metadata.yaml`` and its storage files), or one observation folder of the Leeds dataset
-(``<date>_<HH:MM:SS>_<uuid>/`` holding ``skeleton/skl_*.txt``). Anything else found is a source of
-format ``unknown``, recorded as failed with the reason, so nothing a user handed over goes unseen.
+folder (``metadata.yaml`` and its storage files), one observation folder of the Leeds dataset
+(``<date>_<HH:MM:SS>_<uuid>/`` holding ``skeleton/skl_*.txt``), or one video of the CAD-120
+dataset (its skeleton file ``<activity>/<id>.txt`` beside ``activityLabel.txt``, with the files
+:mod:`ingest.cad120_layout` finds for it). Anything else found is a source of format
+``unknown``, recorded as failed with the reason, so nothing a user handed over goes unseen.
 A file or folder with a temporary name (:func:`ingest.arrivals.is_temporary_name`), or a source
 folder holding one, is still being written: it is listed as *waiting* and not read.
 """
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
 
+from ingest import cad120_layout
 from ingest.arrivals import TEMPORARY_REASON, is_temporary_name
 from ingest.errors import MissingPathError
 
@@ -36,6 +39,7 @@ class SourceFormat(StrEnum):
     ROSBAG1 = "rosbag1"
     ROSBAG2 = "rosbag2"
     LEEDS = "leeds"
+    CAD120 = "cad120"
     ANNOTATIONS = "annotations"
     UNKNOWN = "unknown"
 
@@ -47,7 +51,7 @@ class Source:
     Attributes
     ----------
     path : Path
-        The file, or the folder for rosbag2 and Leeds sources.
+        The file, or the folder for rosbag2 and Leeds sources; a CAD-120 video's skeleton file.
     format : SourceFormat
     reason : str
         Why the format is ``unknown`` (empty otherwise).
@@ -59,6 +63,8 @@ class Source:
 
     def files(self) -> list[Path]:
         """The files whose bytes make up the source, sorted."""
+        if self.format is SourceFormat.CAD120:
+            return cad120_layout.video_source_files(self.path)
         if self.path.is_dir():
             return sorted(p for p in self.path.rglob("*") if p.is_file())
         return [self.path]
@@ -67,16 +73,23 @@ class Source:
         return sum(p.stat().st_size for p in self.files())
 
     def sha256(self) -> str:
-        """SHA-256 of the content: a file's bytes, or a folder's relative names and bytes."""
+        """SHA-256 of the content: a file's bytes, or a folder's (a CAD-120 video's: the
+        dataset root's) relative names and bytes."""
         digest = hashlib.sha256()
-        single = not self.path.is_dir()
+        base = self._names_base()
         for path in self.files():
-            if not single:
-                digest.update(str(path.relative_to(self.path)).encode() + b"\0")
+            if base is not None:
+                digest.update(str(path.relative_to(base)).encode() + b"\0")
             with open(path, "rb") as handle:
                 while block := handle.read(_HASH_BLOCK):
                     digest.update(block)
         return digest.hexdigest()
+
+    def _names_base(self) -> Path | None:
+        """What the hashed file names are relative to; None for a one-file source."""
+        if self.format is SourceFormat.CAD120:
+            return cad120_layout.dataset_root(self.path)
+        return self.path if self.path.is_dir() else None
 
 
 def file_id_of(sha256: str) -> str:
@@ -190,6 +203,22 @@ def _folder_source(path: Path, source: Source, found: dict[Path, Source],
         waiting[path] = Waiting(path, f"holds {str(inside)!r}, a {TEMPORARY_REASON}")
 
 
+def _cad120_sources(folder: Path, found: dict[Path, Source],
+                    waiting: dict[Path, Waiting]) -> None:
+    """The videos of a CAD-120 activity folder. A temporary name in the folder holds back all
+    of them (the label files are shared); one in a video's image folder holds back that one."""
+    shared = sorted(p.name for p in folder.iterdir() if is_temporary_name(p.name))
+    for skeleton in cad120_layout.video_files_in(folder):
+        images = cad120_layout.image_folder(skeleton)
+        own = sorted(p.name for p in images.iterdir() if is_temporary_name(p.name)) \
+            if images is not None and images.is_dir() else []
+        inside = (shared or own or [None])[0]
+        if inside is None:
+            found[skeleton] = Source(skeleton, SourceFormat.CAD120)
+        else:
+            waiting[skeleton] = Waiting(skeleton, f"{inside!r} beside it is a {TEMPORARY_REASON}")
+
+
 def _walk(path: Path, found: dict[Path, Source], waiting: dict[Path, Waiting]) -> None:
     if path.is_file():
         source = detect_file(path) if path.name not in _IGNORED_NAMES else None
@@ -202,6 +231,11 @@ def _walk(path: Path, found: dict[Path, Source], waiting: dict[Path, Waiting]) -
     if is_leeds_observation(path):
         _folder_source(path, Source(path, SourceFormat.LEEDS), found, waiting)
         return
+    if cad120_layout.is_activity_folder(path):
+        _cad120_sources(path, found, waiting)
+        return
+    if cad120_layout.IMAGE_FOLDER.match(path.name):
+        return  # CAD-120 images: read by the videos of the annotation folders
     entries = sorted(os.scandir(path), key=lambda e: e.name)
     files = [Path(e.path) for e in entries if e.is_file() and e.name not in _IGNORED_NAMES
              and not is_temporary_name(e.name)]

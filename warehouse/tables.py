@@ -272,6 +272,48 @@ _SPECS: tuple[TableSpec, ...] = (
         FileLayout.PER_SOURCE,
         "ground-truth activity segments where a dataset has them (inclusive frames)",
     ),
+    TableSpec(
+        "subactivities",
+        Layer.BRONZE,
+        _schema(
+            ("annotation_id", pa.string()),
+            ("file_id", pa.string()),
+            ("uuid", pa.string()),
+            ("activity", pa.string()),  # the annotation (high-level activity) it is part of
+            ("label", pa.string()),
+            ("affordances", pa.list_(pa.string())),  # one per object, in object-file order
+            ("start_frame", pa.int32()),
+            ("end_frame", pa.int32()),
+            ("start_ns", pa.int64()),
+            ("end_ns", pa.int64()),
+        ),
+        FileLayout.PER_SOURCE,
+        "segments inside an annotated activity (CAD-120 sub-activities; inclusive frames)",
+    ),
+    TableSpec(
+        "object_tracks",
+        Layer.BRONZE,
+        _schema(
+            *_STAMPED,
+            ("uuid", pa.string()),  # the person's uuid in skeleton_joints (the video)
+            ("frame", pa.int32()),  # 0-based frame of the video
+            ("frame_id", pa.string()),  # frame of x, y, z, as skeleton_joints.frame_id
+            ("object_id", pa.string()),  # the object's type, suffixed _<k> where repeated
+            ("object_type", pa.string()),
+            ("object_number", pa.int32()),  # k of the dataset's <video>_obj<k> file
+            ("u1", pa.int32()),  # the image box used (inclusive pixels), null before the
+            ("v1", pa.int32()),  # first valid one
+            ("u2", pa.int32()),
+            ("v2", pa.int32()),
+            ("box_reused", pa.bool_()),  # this frame's box was empty or out of range
+            ("x", pa.float64()),
+            ("y", pa.float64()),
+            ("z", pa.float64()),
+            ("n_points", pa.int32()),  # depth pixels behind x, y, z
+        ),
+        FileLayout.PER_SOURCE,
+        "per-frame 3D positions of moving objects, camera optical frame, metres; null unknown",
+    ),
     # Silver: derived by the pure transforms, one file per partition.
     TableSpec(
         "observations",
