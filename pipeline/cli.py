@@ -148,7 +148,8 @@ def catalog(state: CliState) -> None:
 @pass_state
 def ingest(state: CliState, paths: tuple[Path, ...], force: bool, quiet_period: float | None,
            workers: int, executor_kind: str, scheduler: str | None) -> None:
-    """Ingest robot logs (MCAP, ROS 1 bags, rosbag2 folders, Leeds folders) under PATHS."""
+    """Ingest robot logs (MCAP, ROS 1 bags, rosbag2 folders, Leeds folders) and CAD-120
+    dataset folders under PATHS."""
     from pipeline.cli_summaries import ingest_lines
     from pipeline.config import with_quiet_period
     from pipeline.errors import PipelineError
