@@ -244,12 +244,12 @@ def _positions(boxes_by_frame: dict, images: dict[int, Path], skeleton: Path,
     for frame, boxes in sorted(boxes_by_frame.items()):
         if all(box is None for _, box, _ in boxes):
             continue
-        depth = _read_depth(images.get(frame), frame, problems, missing)
-        if depth is None:
+        image = _read_depth(images.get(frame), frame, problems, missing)
+        if image is None:
             continue
         for k, box, _ in boxes:
             if box is not None:
-                positions[(frame, k)] = depth_model.box_position(depth, box)
+                positions[(frame, k)] = depth_model.box_position(image, box)
     if missing:
         problems.append(f"Depth_<f>.png missing for {len(missing)} frame(s) with a box "
                         f"(first f = {missing[0]}): their object positions are unknown")
@@ -258,7 +258,7 @@ def _positions(boxes_by_frame: dict, images: dict[int, Path], skeleton: Path,
 
 def _read_depth(path: Path | None, frame: int, problems: list[str], missing: list[int]
                 ) -> np.ndarray | None:
-    """A frame's depth in millimetres (:func:`ingest.cad120_depth.depth_mm`), or None."""
+    """A frame's depth image, 8- or 16-bit (:func:`ingest.cad120_depth.depth_mm`), or None."""
     if path is None:
         missing.append(frame)
         return None
@@ -270,7 +270,7 @@ def _read_depth(path: Path | None, frame: int, problems: list[str], missing: lis
         problems.append(f"{path.name}: not a {depth_model.WIDTH}x{depth_model.HEIGHT} 8- or "
                         "16-bit image")
         return None
-    return depth_model.depth_mm(image)
+    return image
 
 
 def _annotations(result: SourceResult, skeleton: Path, video: str, frames: np.ndarray,

@@ -34,11 +34,11 @@ MM_PER_8BIT_STEP = 20_000.0 / 255.0
 
 
 def depth_mm(image: NDArray) -> NDArray[np.float64]:
-    """A depth image (HEIGHT, WIDTH) as millimetres, NaN where it has no depth.
+    """A depth image, or a part of one, as millimetres, NaN where it has no depth.
 
     Parameters
     ----------
-    image : ndarray of uint8 or uint16, shape (480, 640)
+    image : ndarray of uint8 or uint16, shape (h, w)
         8-bit: 255 = 20 m; 16-bit: millimetres.
     """
     if image.dtype == np.uint8:
@@ -84,19 +84,20 @@ def largest_cluster(d_mm: NDArray[np.float64]) -> NDArray[np.bool_]:
     return (bins >= starts[best]) & (bins <= ends[best])
 
 
-def box_position(depth: NDArray[np.float64], box: NDArray[np.int64]
+def box_position(image: NDArray, box: NDArray[np.int64]
                  ) -> tuple[NDArray[np.float64] | None, int]:
     """(optical-frame position (3,) in metres or None, pixels used) of an object in a box.
 
     Parameters
     ----------
-    depth : ndarray of float64, shape (480, 640)
-        Millimetres, NaN where unknown (:func:`depth_mm`).
+    image : ndarray of uint8 or uint16, shape (480, 640)
+        A depth image as stored (:func:`depth_mm`).
     box : ndarray of int, shape (4,)
         ``x1, y1, x2, y2``, inclusive pixels, inside the image.
     """
     x1, y1, x2, y2 = (int(v) for v in box)
-    crop = depth[y1:y2 + 1, x1:x2 + 1]
+    # Only the box is converted: a frame's boxes cover a small part of the image.
+    crop = depth_mm(image[y1:y2 + 1, x1:x2 + 1])
     rows, columns = np.nonzero((crop >= NEAR_MM) & (crop <= FAR_MM))
     if len(rows) == 0:
         return None, 0

@@ -246,3 +246,45 @@ def test_awh_ingest_reads_a_cad120_root(root: Path, tmp_path: Path) -> None:
     assert wh.partitions("skeleton_joints") == [dt.date(2011, 5, 10), dt.date(2011, 11, 30)]
     kinds = wh.read_partition("raw_files", dt.date(2011, 5, 10))["format"]
     assert kinds.to_pylist() == ["cad120"]
+
+    # The transform stage places video A in the map through its tf row, as any logged camera.
+    objects = tmp_path / "objects.yaml"
+    objects.write_text("- {name: table, x: 0.0, y: 1.0, z: 0.7}\n")
+    invoke_awh("objects", "import", str(objects), "--date", "2011-05-10", warehouse=warehouse)
+    invoke_awh("transform", "--date", "2011-05-10", warehouse=warehouse)
+    [observation] = wh.read_partition("observations", dt.date(2011, 5, 10)).to_pylist()
+    assert (observation["uuid"], observation["status"], observation["n_frames"]) == (
+        fx.VIDEO_A, "ok", fx.FRAMES_A)
+    poses = wh.read_partition("poses", dt.date(2011, 5, 10))
+    [head] = poses.filter(pc.and_(pc.equal(poses["frame"], 0),
+                                  pc.equal(poses["joint"], "head"))).to_pylist()
+    # Head (j = 0) of frame 1 at OpenNI (101, 1000, 2000) mm; M [x z y 1]^T = (-z + 100,
+    # x + 200, y + 300) mm.
+    assert (head["x"], head["y"], head["z"]) == pytest.approx((-1.9, 0.301, 1.3), abs=1e-9)
+    documents = wh.read_partition("documents", dt.date(2011, 5, 10))
+    clips = documents.filter(pc.equal(documents["segmentation"], "clip"))
+    assert clips["label"].to_pylist() == ["arranging_objects"]
+
+
+def test_a_missing_depth_image_leaves_that_frame_unknown(root: Path) -> None:
+    (root / "Subject1_rgbd_images" / fx.ACTIVITY / fx.VIDEO_A / "Depth_3.png").unlink()
+    result = _read(root, fx.VIDEO_A)
+    assert result.status == "partial"
+    assert "Depth_<f>.png missing for 1 frame(s) with a box (first f = 3)" in result.error
+    tracks = result.tables["object_tracks"]
+    unknown = tracks.filter(pc.is_null(tracks["x"]))
+    # Frame 3 (index 2) of both objects, and the cup's frame 1, which has no box yet.
+    pairs = zip(unknown["frame"].to_pylist(), unknown["object_id"].to_pylist(), strict=True)
+    assert sorted(pairs) == [(0, "cup"), (2, "bowl"), (2, "cup")]
+
+
+def test_largest_cluster_rule() -> None:
+    from ingest.cad120_depth import largest_cluster
+
+    # 0.1 m bins: 1000 and 1090 mm share bin 10, 1180 is in bin 11 next to it: one cluster of 3
+    # against 2 pixels at 2000 mm.
+    d = np.array([2000.0, 1000.0, 1090.0, 2000.0, 1180.0])
+    assert largest_cluster(d).tolist() == [False, True, True, False, True]
+    # A tie goes to the nearer cluster.
+    d = np.array([2000.0, 1500.0, 2000.0, 1500.0])
+    assert largest_cluster(d).tolist() == [False, True, False, True]
