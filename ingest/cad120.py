@@ -19,12 +19,15 @@ A video (:mod:`ingest.cad120_layout`) gives:
   clip the experiments learn; ``subactivities``: the segments of ``labeling.txt``.
 
 Frames count from 1 in the files and from 0 in the tables; times come from the video id and
-the frame rate (:func:`ingest.cad120_parse.video_start_ns`). A malformed line is reported with
-its file and line and skipped; a missing ``END`` marks the video ``partial`` with its rows kept.
+the frame rate (:func:`ingest.cad120_parse.video_start_ns`). A malformed skeleton or object
+line is skipped, named with its file and line in ``raw_files.error`` (the first three problems)
+and in ``dead_letters`` (every one); a missing ``END`` marks the video ``partial`` with its rows
+kept.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -50,8 +53,8 @@ from ingest.errors import Cad120FormatError
 from ingest.results import IngestOptions, SourceResult, TopicCount, finish, local_dates
 from warehouse.tables import JOINT_NAMES, TABLES
 
-SKELETON_TOPIC = "cad120/skeleton"
-OBJECTS_TOPIC = "cad120/objects"
+SKELETON_TOPIC, SKELETON_TYPE = "cad120/skeleton", "cad120/skeleton_txt"
+OBJECTS_TOPIC, OBJECTS_TYPE = "cad120/objects", "cad120/object_txt"
 TRANSFORM_TOPIC = "cad120/global_transform"
 MAP_FRAME = "map"
 # Optical (x right, y down, z depth) to the dataset's (x right, y depth, z up).
@@ -61,6 +64,30 @@ _CAD_INDEX = np.array([CAD_JOINTS.index(name) for name in JOINT_NAMES])
 
 def camera_frame(video: str) -> str:
     return f"cad120/{video}/camera_optical"
+
+
+@dataclass
+class _Report:
+    """What went wrong reading a video: ``problems`` for ``raw_files.error``, and a
+    ``dead_letters`` row for each skeleton or object line skipped, dated at the video's start
+    (a line that does not parse has no trustworthy frame)."""
+
+    file_id: str
+    start_ns: int
+    problems: list[str] = field(default_factory=list)
+    letters: list[dict] = field(default_factory=list)
+
+    def bad_lines(self, topic: str, msgtype: str, errors: list[Cad120FormatError]) -> None:
+        for err in errors:
+            self.problems.append(str(err))
+            if err.line is not None:
+                self.letters.append({"file_id": self.file_id, "topic": topic,
+                                     "log_time_ns": self.start_ns, "msgtype": msgtype,
+                                     "error": str(err)})
+
+    def error(self) -> str:
+        more = len(self.problems) - 3
+        return "; ".join(self.problems[:3]) + (f" (+{more} more)" if more > 0 else "")
 
 
 def _text(path: Path) -> str:
@@ -76,45 +103,43 @@ def read_cad120(result: SourceResult, options: IngestOptions) -> SourceResult:
     skeleton_path = result.source.path
     video = layout.video_id(skeleton_path)
     result.format = result.profile = "cad120"
-    problems: list[str] = []
+    start_ns = video_start_ns(video)
+    report = _Report(result.file_id, start_ns)
     try:
         skeleton = parse_skeleton(_text(skeleton_path), skeleton_path.name)
     except (Cad120FormatError, OSError) as err:
         result.status, result.error = "failed", str(err)
         return finish(result, {}, [], options)
-    problems += [str(p) for p in skeleton.problems]
-    skeleton_count = TopicCount(SKELETON_TOPIC, "cad120/skeleton_txt", "skeleton",
+    report.bad_lines(SKELETON_TOPIC, SKELETON_TYPE, skeleton.problems)
+    skeleton_count = TopicCount(SKELETON_TOPIC, SKELETON_TYPE, "skeleton",
                                 len(skeleton.frame), skeleton.bad_lines)
     result.topics = {SKELETON_TOPIC: skeleton_count}
     if not len(skeleton.frame):
         result.status = "failed"
-        result.error = "; ".join(problems[:3]) or f"{skeleton_path.name}: no skeleton frames"
-        return finish(result, {}, [], options)
+        result.error = report.error() or f"{skeleton_path.name}: no skeleton frames"
+        return finish(result, {}, report.letters, options)
     order = np.argsort(skeleton.frame, kind="stable")
     frames = skeleton.frame[order]
-    start_ns = video_start_ns(video)
     times = frame_times_ns(start_ns, frames)
     result.first_time_ns, result.last_time_ns = int(times[0]), int(times[-1])
     rows: dict[str, list] = {"_skeleton_joints_tables": [_skeleton_table(
         result.file_id, video, times, skeleton.xyz[order], skeleton.confidence[order])]}
 
-    tf_row = _transform_row(result, skeleton_path, video, int(times[0]), problems)
+    tf_row = _transform_row(result, skeleton_path, video, int(times[0]), report.problems)
     if tf_row is not None:
         rows["tf"] = [tf_row]
         result.topics[TRANSFORM_TOPIC] = TopicCount(TRANSFORM_TOPIC, "cad120/global_transform_txt",
                                                     "tf", 1)
-    label = _label(skeleton_path, video, problems)
-    tracks, object_count = _object_tracks(result.file_id, skeleton_path, video, start_ns,
-                                          label, problems)
+    label = _label(skeleton_path, video, report.problems)
+    tracks, object_count = _object_tracks(skeleton_path, video, label, report)
     if tracks is not None:
         rows["_object_tracks_fast"] = [tracks]
         result.topics[OBJECTS_TOPIC] = object_count
-    dated = _annotations(result, skeleton_path, video, frames, times, problems, options)
-    if problems:
-        result.status = "partial"
-        result.error = "; ".join(problems[:3]) + (f" (+{len(problems) - 3} more)"
-                                                  if len(problems) > 3 else "")
-    return finish(result, rows, [], options, dated)
+    dated = _annotations(result, skeleton_path, video, frames, times, report.problems,
+                         options)
+    if report.problems:
+        result.status, result.error = "partial", report.error()
+    return finish(result, rows, report.letters, options, dated)
 
 
 def _skeleton_table(file_id: str, video: str, times: np.ndarray, xyz_mm: np.ndarray,
@@ -177,11 +202,10 @@ def _object_names(numbers: list[int], label: VideoLabel | None) -> dict[int, tup
     return {k: (f"{t}_{k}" if t in repeated else t, t) for k, t in types.items()}
 
 
-def _object_tracks(file_id: str, skeleton: Path, video: str, start_ns: int,
-                   label: VideoLabel | None, problems: list[str]
+def _object_tracks(skeleton: Path, video: str, label: VideoLabel | None, report: _Report
                    ) -> tuple[pa.Table | None, TopicCount]:
     """The ``object_tracks`` rows of a video's object files (None when it has none)."""
-    count = TopicCount(OBJECTS_TOPIC, "cad120/object_txt", "object_track")
+    count = TopicCount(OBJECTS_TOPIC, OBJECTS_TYPE, "object_track")
     files = layout.object_files(skeleton)
     if not files:
         return None, count
@@ -191,10 +215,9 @@ def _object_tracks(file_id: str, skeleton: Path, video: str, start_ns: int,
         try:
             parsed[k] = parse_objects(_text(path), path.name)
         except (Cad120FormatError, OSError) as err:
-            problems.append(str(err))
-            count.dead_letters += 1
+            report.problems.append(str(err))
             continue
-        problems += [str(p) for p in parsed[k].problems]
+        report.bad_lines(OBJECTS_TOPIC, OBJECTS_TYPE, parsed[k].problems)
         count.dead_letters += len(parsed[k].problems)
     columns: dict[str, list] = {c: [] for c in TABLES["object_tracks"].schema.names}
     # Per frame number: (object number, the box used or None, whether it was reused).
@@ -206,7 +229,7 @@ def _object_tracks(file_id: str, skeleton: Path, video: str, start_ns: int,
             last = last if reused else box
             boxes_by_frame.setdefault(frame, []).append((k, last, reused))
     images = layout.depth_images(skeleton)
-    positions = _positions(boxes_by_frame, images, skeleton, problems)
+    positions = _positions(boxes_by_frame, images, skeleton, report.problems)
     for frame in sorted(boxes_by_frame):
         for k, box, reused in boxes_by_frame[frame]:
             xyz, n_points = positions.get((frame, k), (None, 0))
@@ -223,8 +246,8 @@ def _object_tracks(file_id: str, skeleton: Path, video: str, start_ns: int,
                 columns[name].append(value)
     n = len(columns["frame"])
     count.messages = n
-    times = frame_times_ns(start_ns, np.array(columns["frame"], np.int64) + 1)
-    columns.update({"file_id": [file_id] * n, "topic": [OBJECTS_TOPIC] * n,
+    times = frame_times_ns(report.start_ns, np.array(columns["frame"], np.int64) + 1)
+    columns.update({"file_id": [report.file_id] * n, "topic": [OBJECTS_TOPIC] * n,
                     "log_time_ns": times.tolist(), "stamp_ns": times.tolist(),
                     "uuid": [video] * n, "frame_id": [camera_frame(video)] * n})
     return pa.Table.from_pydict(columns, schema=TABLES["object_tracks"].schema), count

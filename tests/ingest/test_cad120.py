@@ -206,6 +206,11 @@ def test_wrong_token_counts_name_file_and_line_and_keep_the_rest(root: Path) -> 
     assert f"{fx.VIDEO_A}.txt line 2: 170 values, expected 171" in result.error
     assert f"{fx.VIDEO_A}.txt line 3: a value is not a number" in result.error
     assert f"{fx.VIDEO_A}_obj2.txt line 3: 13 values, expected 12" in result.error
+    letters = result.tables["dead_letters"].sort_by("error").to_pylist()
+    assert [(d["topic"], d["error"]) for d in letters] == [
+        ("cad120/skeleton", f"{fx.VIDEO_A}.txt line 2: 170 values, expected 171"),
+        ("cad120/skeleton", f"{fx.VIDEO_A}.txt line 3: a value is not a number"),
+        ("cad120/objects", f"{fx.VIDEO_A}_obj2.txt line 3: 13 values, expected 12")]
     joints = result.tables["skeleton_joints"]
     assert sorted(set(joints["stamp_ns"].to_pylist())) == [_frame_ns(T0_A, f) for f in (1, 4)]
     counts = {c["topic"]: c for c in result.tables["raw_files"]["topic_counts"][0].as_py()}
@@ -223,7 +228,7 @@ def test_a_skeleton_file_with_no_frame_fails(root: Path) -> None:
     result = _read(root, fx.VIDEO_A)
     assert result.status == "failed"
     assert f"{fx.VIDEO_A}.txt line 1: 3 values, expected 171" in result.error
-    assert set(result.tables) == {"raw_files"}
+    assert set(result.tables) == {"raw_files", "dead_letters"}
 
 
 def test_awh_ingest_reads_a_cad120_root(root: Path, tmp_path: Path) -> None:
