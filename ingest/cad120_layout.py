@@ -23,7 +23,8 @@ from pathlib import Path
 LABELS_FILE = "activityLabel.txt"
 SEGMENTS_FILE = "labeling.txt"
 _VIDEO_FILE = re.compile(r"^(?P<id>\d+)\.txt$")
-_OBJECT_FILE = re.compile(r"^(?P<id>\d+)_obj(?P<k>\d+)\.txt$")
+# k is kept to 9 digits so that it fits object_tracks.object_number (int32).
+_OBJECT_FILE = re.compile(r"^(?P<id>\d+)_obj(?P<k>\d{1,9})\.txt$")
 _DEPTH_FILE = re.compile(r"^Depth_(?P<f>\d+)\.png$")
 _ANNOTATIONS_FOLDER = re.compile(r"^(?P<subject>.+)_annotations$")
 IMAGE_FOLDER = re.compile(r"^Subject\d+_rgbd_(images|rawtext)$")

@@ -162,6 +162,9 @@ def parse_objects(text: str, name: str) -> ObjectFile:
         except ValueError:
             problems.append(Cad120FormatError(name, "a value is not a number", number))
             continue
+        if not all(abs(v) < 2**31 for v in box):
+            problems.append(Cad120FormatError(name, "a box corner is out of range", number))
+            continue
         frames.append(frame)
         boxes.append(box)
     return ObjectFile(np.array(frames, np.int64), np.array(boxes, np.int64).reshape(-1, 4),
