@@ -219,64 +219,71 @@ def _object_tracks(skeleton: Path, video: str, label: VideoLabel | None, report:
             continue
         report.bad_lines(OBJECTS_TOPIC, OBJECTS_TYPE, parsed[k].problems)
         count.dead_letters += len(parsed[k].problems)
-    columns: dict[str, list] = {c: [] for c in TABLES["object_tracks"].schema.names}
-    # Per frame number: (object number, the box used or None, whether it was reused).
-    boxes_by_frame: dict[int, list[tuple[int, np.ndarray | None, bool]]] = {}
-    for k, objects in parsed.items():
-        last = None
-        for frame, box in zip(objects.frame.tolist(), objects.box, strict=True):
-            reused = not depth_model.box_in_image(box)
-            last = last if reused else box
-            boxes_by_frame.setdefault(frame, []).append((k, last, reused))
-    images = layout.depth_images(skeleton)
-    positions = _positions(boxes_by_frame, images, skeleton, report.problems)
-    for frame in sorted(boxes_by_frame):
-        for k, box, reused in boxes_by_frame[frame]:
-            xyz, n_points = positions.get((frame, k), (None, 0))
-            object_id, object_type = names[k]
-            for name, value in (("object_id", object_id), ("object_type", object_type),
-                                ("object_number", k), ("frame", frame - 1),
-                                ("box_reused", reused), ("n_points", n_points)):
-                columns[name].append(value)
-            for name, value in zip(("u1", "v1", "u2", "v2"),
-                                   [None] * 4 if box is None else box.tolist(), strict=True):
-                columns[name].append(value)
-            for name, value in zip("xyz", [None] * 3 if xyz is None else xyz.tolist(),
-                                   strict=True):
-                columns[name].append(value)
-    n = len(columns["frame"])
+    if not parsed:
+        return None, count
+    numbers = np.concatenate([np.full(len(o.frame), k) for k, o in parsed.items()])
+    frames = np.concatenate([o.frame for o in parsed.values()])
+    own = np.concatenate([depth_model.boxes_in_image(o.box) for o in parsed.values()])
+    # The box each line uses: its own, else its track's last valid one (a row of -1: none).
+    used = [depth_model.last_valid(o.box) for o in parsed.values()]
+    boxes = np.concatenate([np.where(u[:, None] >= 0, o.box[u], -1) for u, o in
+                            zip(used, parsed.values(), strict=True)]).reshape(-1, 4)
+    xyz, n_points = _positions(frames, boxes, layout.depth_images(skeleton), skeleton,
+                               report.problems)
+    order = np.lexsort((numbers, frames))
+    times = frame_times_ns(report.start_ns, frames[order])
+    n = len(order)
     count.messages = n
-    times = frame_times_ns(report.start_ns, np.array(columns["frame"], np.int64) + 1)
-    columns.update({"file_id": [report.file_id] * n, "topic": [OBJECTS_TOPIC] * n,
-                    "log_time_ns": times.tolist(), "stamp_ns": times.tolist(),
-                    "uuid": [video] * n, "frame_id": [camera_frame(video)] * n})
-    return pa.Table.from_pydict(columns, schema=TABLES["object_tracks"].schema), count
+    has_box = boxes[order, 0] >= 0
+    located = np.isfinite(xyz[order, 0])
+    object_id, object_type = (np.array([names[k][i] for k in numbers[order].tolist()],
+                                       object) for i in (0, 1))
+    table = pa.table({
+        "file_id": pa.array([report.file_id] * n, pa.string()),
+        "topic": pa.array([OBJECTS_TOPIC] * n, pa.string()),
+        "log_time_ns": times, "stamp_ns": times,
+        "uuid": pa.array([video] * n, pa.string()),
+        "frame": (frames[order] - 1).astype(np.int32),
+        "frame_id": pa.array([camera_frame(video)] * n, pa.string()),
+        "object_id": pa.array(object_id, pa.string()),
+        "object_type": pa.array(object_type, pa.string()),
+        "object_number": numbers[order].astype(np.int32),
+        **{name: pa.array(boxes[order, i].astype(np.int32), mask=~has_box)
+           for i, name in enumerate(("u1", "v1", "u2", "v2"))},
+        "box_reused": ~own[order],
+        **{name: pa.array(xyz[order, i], pa.float64(), mask=~located)
+           for i, name in enumerate("xyz")},
+        "n_points": n_points[order],
+    }, schema=TABLES["object_tracks"].schema)
+    return table, count
 
 
-def _positions(boxes_by_frame: dict, images: dict[int, Path], skeleton: Path,
-               problems: list[str]) -> dict[tuple[int, int], tuple[np.ndarray | None, int]]:
-    """(position, pixels) by (frame, object number), each frame's depth image read once."""
-    positions = {}
-    missing: list[int] = []
+def _positions(frames: np.ndarray, boxes: np.ndarray, images: dict[int, Path], skeleton: Path,
+               problems: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (n, 3) (optical frame, metres, NaN where unknown) and pixels used (n,) of the
+    boxes (n, 4) (a row of -1: no box) at frame numbers (n,); each depth image read once."""
+    xyz = np.full((len(frames), 3), np.nan)
+    n_points = np.zeros(len(frames), np.int32)
     if not images:
         folder = layout.image_folder(skeleton)
         where = f"{folder.parent.parent.name}/{folder.parent.name}/{folder.name}" \
             if folder is not None else "a <subject>_rgbd_images folder"
         problems.append(f"no depth images in {where}: object positions unknown")
-        return positions
-    for frame, boxes in sorted(boxes_by_frame.items()):
-        if all(box is None for _, box, _ in boxes):
-            continue
+        return xyz, n_points
+    missing: list[int] = []
+    wanted = np.flatnonzero(boxes[:, 0] >= 0)
+    for frame in np.unique(frames[wanted]).tolist():
         image = _read_depth(images.get(frame), frame, problems, missing)
         if image is None:
             continue
-        for k, box, _ in boxes:
-            if box is not None:
-                positions[(frame, k)] = depth_model.box_position(image, box)
+        for row in wanted[frames[wanted] == frame]:
+            position, used = depth_model.box_position(image, boxes[row])
+            if position is not None:
+                xyz[row], n_points[row] = position, used
     if missing:
         problems.append(f"Depth_<f>.png missing for {len(missing)} frame(s) with a box "
                         f"(first f = {missing[0]}): their object positions are unknown")
-    return positions
+    return xyz, n_points
 
 
 def _read_depth(path: Path | None, frame: int, problems: list[str], missing: list[int]

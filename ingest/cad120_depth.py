@@ -51,13 +51,21 @@ def depth_mm(image: NDArray) -> NDArray[np.float64]:
     return depth
 
 
-def box_in_image(box: NDArray[np.int64]) -> bool:
-    """Whether ``x1, y1, x2, y2`` (inclusive pixels) is a non-empty box inside the image; the
-    dataset writes zeros for an object not seen."""
-    x1, y1, x2, y2 = (int(v) for v in box)
-    if x1 == y1 == x2 == y2 == 0:
-        return False
-    return 0 <= x1 <= x2 < WIDTH and 0 <= y1 <= y2 < HEIGHT
+def boxes_in_image(boxes: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Which boxes (n, 4) of ``x1, y1, x2, y2`` (inclusive pixels) are non-empty and inside
+    the image; the dataset writes zeros for an object not seen."""
+    x1, y1, x2, y2 = np.asarray(boxes, np.int64).reshape(-1, 4).T
+    seen = (x1 != 0) | (y1 != 0) | (x2 != 0) | (y2 != 0)
+    inside_x = (x1 >= 0) & (x1 <= x2) & (x2 < WIDTH)
+    return seen & inside_x & (y1 >= 0) & (y1 <= y2) & (y2 < HEIGHT)
+
+
+def last_valid(boxes: NDArray[np.int64]) -> NDArray[np.int64]:
+    """For each of a track's boxes (n, 4), in frame order, the index of the box to use: its
+    own where valid (:func:`boxes_in_image`), else the last valid one before it; -1 before
+    the first valid one."""
+    index = np.where(boxes_in_image(boxes), np.arange(len(boxes)), -1)
+    return np.maximum.accumulate(index) if len(index) else index
 
 
 def optical_points(u: NDArray, v: NDArray, d_mm: NDArray) -> NDArray[np.float64]:
