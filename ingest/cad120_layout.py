@@ -36,6 +36,11 @@ def is_activity_folder(folder: Path) -> bool:
     return (folder / LABELS_FILE).is_file() and bool(video_files_in(folder))
 
 
+def is_video_file(path: Path) -> bool:
+    """A video's skeleton file, ``<id>.txt`` in an activity folder."""
+    return bool(_VIDEO_FILE.match(path.name)) and (path.parent / LABELS_FILE).is_file()
+
+
 def video_files_in(folder: Path) -> list[Path]:
     """The skeleton file of every video of an activity folder, sorted by name."""
     return sorted(p for p in folder.iterdir() if _VIDEO_FILE.match(p.name) and p.is_file())

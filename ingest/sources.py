@@ -203,12 +203,13 @@ def _folder_source(path: Path, source: Source, found: dict[Path, Source],
         waiting[path] = Waiting(path, f"holds {str(inside)!r}, a {TEMPORARY_REASON}")
 
 
-def _cad120_sources(folder: Path, found: dict[Path, Source],
-                    waiting: dict[Path, Waiting]) -> None:
-    """The videos of a CAD-120 activity folder. A temporary name in the folder holds back all
-    of them (the label files are shared); one in a video's image folder holds back that one."""
+def _cad120_sources(folder: Path, found: dict[Path, Source], waiting: dict[Path, Waiting],
+                    only: Path | None = None) -> None:
+    """The videos of a CAD-120 activity folder (or just ``only``). A temporary name in the
+    folder holds back all of them (the label files are shared); one in a video's image folder
+    holds back that one."""
     shared = sorted(p.name for p in folder.iterdir() if is_temporary_name(p.name))
-    for skeleton in cad120_layout.video_files_in(folder):
+    for skeleton in [only] if only is not None else cad120_layout.video_files_in(folder):
         images = cad120_layout.image_folder(skeleton)
         own = sorted(p.name for p in images.iterdir() if is_temporary_name(p.name)) \
             if images is not None and images.is_dir() else []
@@ -221,6 +222,9 @@ def _cad120_sources(folder: Path, found: dict[Path, Source],
 
 def _walk(path: Path, found: dict[Path, Source], waiting: dict[Path, Waiting]) -> None:
     if path.is_file():
+        if cad120_layout.is_video_file(path):  # one video named on the command line
+            _cad120_sources(path.parent, found, waiting, only=path)
+            return
         source = detect_file(path) if path.name not in _IGNORED_NAMES else None
         if source is not None:
             found[path] = source

@@ -67,6 +67,12 @@ def test_each_video_is_a_source_and_images_are_none(root: Path, tmp_path: Path) 
     assert changed[0] != hashes[0] and changed[1] == hashes[1]  # only the video it belongs to
 
 
+def test_one_video_named_alone_is_its_source(root: Path) -> None:
+    path = _folder(root) / f"{fx.VIDEO_B}.txt"
+    [source] = discover([path])
+    assert (source.format, source.path) == (SourceFormat.CAD120, path)
+
+
 def test_a_temporary_name_holds_the_videos_back(root: Path) -> None:
     (_folder(root) / "labeling.txt.part").write_text("")
     assert discover([root]) == []
