@@ -17,7 +17,9 @@ QSRlib ``CAD120_Data_Reader``):
   inclusive frames and one affordance per object.
 - ``<id>_globalTransform.txt``: 16 numbers, a row-major 4x4 matrix M applied as
   ``M [x y z 1]^T`` to points in millimetres in the frame (x right, y depth, z up), the
-  skeleton's (x, z, y); it makes z vertical.
+  skeleton's (x, z, y); it makes z vertical. This is how the Cornell code's point clouds and the
+  pcml reader use it (``transform * v`` after swapping the skeleton's y and z); a later Python
+  reader multiplies row vectors (``p @ M``, i.e. ``M^T``), which this module does not follow.
 
 Every line that does not parse is a :class:`~ingest.errors.Cad120FormatError` naming the file
 and line, collected beside what did parse; nothing here raises for one bad line.
