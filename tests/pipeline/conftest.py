@@ -13,7 +13,7 @@ import pytest
 from simulate.api import SimulationParams, simulate
 from warehouse.lake import Warehouse
 
-from ..conftest import run_awh
+from ..conftest import invoke_awh, run_awh
 
 START = dt.date(2026, 12, 7)
 NIGHT_TABLES = ("observations", "poses", "documents", "qsr_intervals", "interval_edges",
@@ -64,9 +64,11 @@ def config(tmp_path_factory) -> Path:
 
 
 def nightly(wh: Warehouse, date: str, inbox: Path) -> None:
-    """``awh nightly --date DATE`` over ``inbox``, one worker; it must succeed."""
-    run_awh("nightly", "--date", date, "--inbox", str(inbox), "--workers", "1",
-            warehouse=wh.root, check=True)
+    """``awh nightly --date DATE`` over ``inbox``, one worker, in this process (a child process
+    would spend half the night importing); it must succeed. The tests that stop or break a
+    night run it in a child process, and compare its bytes with these."""
+    invoke_awh("nightly", "--date", date, "--inbox", str(inbox), "--workers", "1",
+               warehouse=wh.root)
 
 
 @pytest.fixture(scope="session")

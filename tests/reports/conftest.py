@@ -13,7 +13,7 @@ from reports.index import daily_path, experiments_path, index_path
 from simulate.api import SimulationParams, simulate
 from warehouse.lake import Warehouse
 
-from ..conftest import PROJECT_ROOT, run_awh
+from ..conftest import PROJECT_ROOT, invoke_awh, run_awh
 
 START = dt.date(2026, 12, 7)
 NIGHTS = (START, START + dt.timedelta(days=1))
@@ -45,9 +45,8 @@ def two_nights(tmp_path_factory) -> Warehouse:
     run_awh("objects", "import", str(logs / "ground_truth" / "key_objects.yaml"), "--date",
             START.isoformat(), warehouse=root, check=True)
     for night in NIGHTS:
-        run_awh("nightly", "--date", night.isoformat(), "--inbox", str(logs), "--workers", "1",
-                "--quiet-period", "0",
-                warehouse=root, check=True)
+        invoke_awh("nightly", "--date", night.isoformat(), "--inbox", str(logs), "--workers",
+                   "1", "--quiet-period", "0", warehouse=root)
     return Warehouse(root)
 
 
