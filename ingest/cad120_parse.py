@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as dt
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -90,6 +91,25 @@ def _tokens(line: str) -> list[str]:
     return [t.strip() for t in text.split(",")]
 
 
+def _value_lines(text: str, name: str, expected: int, problems: list[Cad120FormatError],
+                 ends: bool = False) -> Iterator[tuple[int, list[str]]]:
+    """(line number, values) of each non-blank line with ``expected`` values; a line with
+    another count is a problem. Where the format ``ends`` with ``END``, that line is yielded
+    as ``[END]`` and nothing after it."""
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        tokens = _tokens(line)
+        if ends and tokens == [END]:
+            yield number, tokens
+            return
+        if len(tokens) != expected:
+            problems.append(Cad120FormatError(
+                name, f"{len(tokens)} values, expected {expected}", number))
+            continue
+        yield number, tokens
+
+
 def _frame_number(token: str) -> int:
     value = float(token)
     if not value.is_integer() or value < 1 or value > 2**31 - 1:
@@ -104,17 +124,10 @@ def parse_skeleton(text: str, name: str) -> SkeletonFile:
     rows, frames, problems = [], [], []
     seen: set[int] = set()
     ended = False
-    for number, line in enumerate(text.splitlines(), start=1):
-        if not line.strip():
-            continue
-        if line.strip() == END:
+    for number, tokens in _value_lines(text, name, SKELETON_VALUES, problems, ends=True):
+        if tokens == [END]:
             ended = True
             break
-        tokens = _tokens(line)
-        if len(tokens) != SKELETON_VALUES:
-            problems.append(Cad120FormatError(
-                name, f"{len(tokens)} values, expected {SKELETON_VALUES}", number))
-            continue
         try:
             values = np.array(tokens, dtype=np.float64)
             frame = _frame_number(tokens[0])
@@ -149,14 +162,7 @@ def parse_objects(text: str, name: str) -> ObjectFile:
     """An object file's boxes; malformed lines are problems and skipped. Blank lines are
     skipped (the dataset's own reader stops at the first one; nothing follows it there)."""
     frames, boxes, problems = [], [], []
-    for number, line in enumerate(text.splitlines(), start=1):
-        if not line.strip():
-            continue
-        tokens = _tokens(line)
-        if len(tokens) != OBJECT_VALUES:
-            problems.append(Cad120FormatError(
-                name, f"{len(tokens)} values, expected {OBJECT_VALUES}", number))
-            continue
+    for number, tokens in _value_lines(text, name, OBJECT_VALUES, problems):
         try:
             frame = _frame_number(tokens[0])
             box = [int(t) for t in tokens[2:6]]
