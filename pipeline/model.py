@@ -300,6 +300,9 @@ def _run_model(run: StageRun, config: Config, date: dt.date) -> ModelSummary:
     if model is None:
         n_topics = config.vb.initial_topics or len(
             key_objects_for(warehouse, config.objects.source, date))
+        # A quiet first night (a robot's first day out) must not stop every night after it:
+        # seed no more topics than documents, and let the nightly rule add the rest.
+        n_topics = max(1, min(n_topics, corpus.shape[0]))
         model = seed_model(config, corpus, n_topics, date)
     elif corpus.shape[0]:
         night = model.nightly_update(corpus.matrix, corpus.codeword_ids)

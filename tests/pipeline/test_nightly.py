@@ -15,10 +15,12 @@ import pyarrow.parquet as pq
 import pytest
 
 from pipeline.model import TEXTS_FILE
+from simulate.api import SimulationParams, simulate
 from warehouse.catalog import query
 from warehouse.lake import Warehouse
 
-from ..conftest import PROJECT_ROOT, run_awh
+from ..conftest import PROJECT_ROOT, invoke_awh, run_awh
+from .conftest import START
 from .conftest import day as _day
 from .conftest import new_warehouse as _new_warehouse
 from .conftest import night_bytes as _night_bytes
@@ -103,3 +105,22 @@ def test_night_killed_half_way_then_rerun_equals_a_clean_run(logs, config, three
         child.wait()
     run_awh("nightly", "--date", _day(1), "--inbox", str(logs), warehouse=wh.root, check=True)
     assert _night_bytes(wh, _day(1)) == _night_bytes(three_nights, _day(1))
+
+
+def test_a_quiet_first_night_seeds_no_more_topics_than_documents(config, tmp_path: Path) -> None:
+    """A robot's first day out saw few people: the night still learns (one topic a document
+    at most, the configured 12 being the key objects), and the next night updates it."""
+    logs = tmp_path / "logs"
+    simulate(SimulationParams(out=logs, days=2, start_date=START, seed=5, people_per_day=8,
+                              sweeps=False))
+    wh = _new_warehouse(tmp_path / "wh", logs, config)
+    for k in (0, 1):
+        invoke_awh("nightly", "--date", _day(k), "--inbox", str(logs), "--workers", "1",
+                   warehouse=wh.root)
+    first = query(wh, f"SELECT count(*) AS n FROM documents WHERE date = '{_day(0)}' "
+                      "AND segmentation = 'whole'").column("n")[0].as_py()
+    assert 1 <= first < 12
+    topics = query(wh, "SELECT date, count(DISTINCT topic_id) AS k FROM topic_words "
+                       "GROUP BY date ORDER BY date").to_pylist()
+    assert [row["date"].isoformat() for row in topics] == [_day(0), _day(1)]
+    assert topics[0]["k"] == first
