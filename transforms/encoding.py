@@ -7,7 +7,9 @@ function of arrays:
   joints (``head-torso``), in the camera's (x, y);
 * map rows: for each subject joint and key object, QDC and (when on) QTC, each filtered on its
   own as QSRlib filters each calculus, then joined per frame (``near|-,0``); frames in the
-  "ignore" QDC region are dropped.
+  "ignore" QDC region are dropped. A key object is a fixed point or, for a moving object (the
+  dynamic objects of CAD-120), a track over the document's frames: QDC then takes each frame's
+  distance and QTC's second symbol is the object's own motion relative to the joint.
 
 Each sequence is smoothed by the mode filter, then cut into intervals (see
 :mod:`transforms.intervals`); everything runs on integer relation codes, and strings are looked
@@ -38,6 +40,7 @@ __all__ = [
     "MAP",
     "IntervalTable",
     "camera_intervals",
+    "document_objects",
     "encode_document",
     "encode_intervals",
     "joint_tracks",
@@ -122,12 +125,30 @@ def _xyz(points: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.concatenate([points, np.full((*points.shape[:-1], 1), np.nan)], axis=-1)
 
 
-def _object_point(name: str, point: ArrayLike) -> NDArray[np.float64]:
-    """A key object's position as shape (3,), z NaN if only (x, y) is known."""
+def _object_track(name: str, point: ArrayLike, n_frames: int) -> NDArray[np.float64]:
+    """A key object's position per frame, shape (n_frames, 3), z NaN if only (x, y) is known.
+
+    A fixed point (3,) or (2,) is the same point at every frame; a track (n_frames, 3) or
+    (n_frames, 2) is one position per frame of the document, NaN where it is unknown.
+    """
     array = np.asarray(point, dtype=np.float64)
-    if array.shape not in ((2,), (3,)):
-        raise ShapeError(f"key object {name!r}", array.shape, "(3,) or (2,)")
+    if array.shape in ((2,), (3,)):
+        return np.broadcast_to(_xyz(array), (n_frames, 3))
+    if array.ndim != 2 or array.shape[1] not in (2, 3) or len(array) != n_frames:
+        raise ShapeError(f"key object {name!r}", array.shape,
+                         f"(3,), (2,), ({n_frames}, 3) or ({n_frames}, 2)")
     return _xyz(array)
+
+
+def document_objects(objects: Mapping[str, ArrayLike], index: NDArray[np.int64]
+                     ) -> dict[str, NDArray[np.float64]]:
+    """The key objects of a document cut from an observation's frames ``index``: a track
+    (T, 3) keeps the rows of ``index``, a fixed point (3,) stays as it is."""
+    out = {}
+    for name, point in objects.items():
+        array = np.asarray(point, dtype=np.float64)
+        out[name] = array[index] if array.ndim == 2 else array
+    return out
 
 
 def camera_intervals(camera: Mapping[str, ArrayLike], params: QSRParams) -> IntervalTable:
@@ -149,7 +170,10 @@ def map_intervals(
 ) -> IntervalTable:
     """QDC(+QTC) intervals of each subject joint and key object (map graph); empty if QDC is off.
 
-    ``objects`` maps a key object's name to its position, shape (3,) or (2,), metres.
+    ``objects`` maps a key object's name to its position, metres: a fixed point, shape (3,)
+    or (2,), or a moving object's track, shape (T, 3) or (T, 2) over the same frames as the
+    joints, NaN where unknown (no relation at those frames, as for a missing joint). A track
+    that stands still encodes exactly as the fixed point.
     """
     subjects = list(params.qdc_subjects) if "qdc" in params.calculi else []
     tracks = _tracks(map_tracks, subjects, MAP)
@@ -164,8 +188,8 @@ def map_intervals(
 
     # All rows in one call: the R tracks end to end, each against its object, as R*T "frames".
     subject_points = np.concatenate([_xyz(tracks[s]) for s, _ in rows])
-    points = {name: _object_point(name, point) for name, point in objects.items()}
-    object_points = np.concatenate([np.broadcast_to(points[o], (n_frames, 3)) for _, o in rows])
+    points = {name: _object_track(name, point, n_frames) for name, point in objects.items()}
+    object_points = np.concatenate([points[o] for _, o in rows])
     distance = qdc_codes(subject_points, object_points, params.qdc_boundaries, params.qdc_labels)
     distance = filter_rows(distance.reshape(len(rows), n_frames), params.filter_window)
     if params.qtc is None:
@@ -203,8 +227,9 @@ def encode_intervals(
     map_tracks : mapping of str to array_like of shape (T, 3)
         Map-frame position of each joint per frame, metres, NaN where not tracked. Only the QDC
         subjects are needed.
-    objects : mapping of str to array_like of shape (3,)
-        Map-frame position of each key object, metres, in the order their rows should take.
+    objects : mapping of str to array_like of shape (3,) or (T, 3)
+        Map-frame position of each key object, metres, in the order their rows should take:
+        fixed, or per frame for a moving object (NaN where unknown).
     params : QSRParams, optional
         The paper's defaults if omitted.
 
@@ -235,8 +260,9 @@ def encode_document(
     camera, map_xyz : ndarray of shape (T, 15, 3)
         The document's joints in the camera's optical frame and in the map, metres, NaN where
         missing; joint order of :data:`warehouse.tables.JOINT_NAMES`.
-    objects : mapping of str to array_like of shape (3,)
-        Key objects in the map, metres.
+    objects : mapping of str to array_like of shape (3,) or (T, 3)
+        Key objects in the map, metres: a fixed point, or a moving object's track over the
+        document's frames, NaN where unknown.
     qsr, paths : the encoder's parameters.
     """
     intervals = encode_intervals(joint_tracks(camera), joint_tracks(map_xyz), objects, qsr)
