@@ -29,6 +29,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pipeline.config import Config
+from transforms.object_poses import ObjectPoses, ObjectRows, place_objects
 from transforms.observations import Frames, ObservationSpans, pivot_frames, split_observations
 from transforms.poses import MapPoses, RobotTrack, map_poses
 from transforms.tf_buffer import TransformBuffer
@@ -254,12 +255,16 @@ class DayPlacement:
     placed : MapPoses
     reads : list of Path
         Every bronze file read (the input fingerprint of whatever is computed from them).
+    objects : ObjectPoses
+        The day's moving objects (``object_tracks``) on the observations' frames, in the map
+        through the same transforms as the joints; empty for a day without tracks.
     """
 
     frames: Frames
     spans: ObservationSpans
     placed: MapPoses
     reads: list[Path]
+    objects: ObjectPoses
 
 
 def place_day(warehouse: Warehouse, config: Config, date: dt.date) -> DayPlacement:
@@ -273,9 +278,26 @@ def place_day(warehouse: Warehouse, config: Config, date: dt.date) -> DayPlaceme
     recordings = set(frames.recording.tolist())
     tf, poses, states = (read_day_rows(warehouse, table, window, sources, recordings, reads)
                          for table in ("tf", "robot_poses", "joint_states"))
-    placed = map_poses(frames, spans, transform_buffers(tf, sources),
-                       robot_tracks(poses, states, sources), config.observations.camera_height_m)
-    return DayPlacement(frames, spans, placed, reads)
+    buffers, robots = transform_buffers(tf, sources), robot_tracks(poses, states, sources)
+    height = config.observations.camera_height_m
+    placed = map_poses(frames, spans, buffers, robots, height)
+    tracks = warehouse.partition_files("object_tracks", date)
+    reads.extend(tracks)  # none on a day without tracks: its fingerprint stays as it was
+    objects = place_objects(frames, spans, placed,
+                            object_rows(warehouse.read_partition("object_tracks", date)),
+                            buffers, robots, height)
+    return DayPlacement(frames, spans, placed, reads, objects)
+
+
+def object_rows(table: pa.Table) -> ObjectRows:
+    """The columns of ``object_tracks`` rows that placing them needs."""
+    def strings(name: str) -> np.ndarray:
+        return np.array(table[name].to_pylist(), dtype=object)
+
+    xyz = np.stack([table[k].to_numpy(zero_copy_only=False).astype(np.float64)
+                    for k in "xyz"], axis=1) if table.num_rows else np.zeros((0, 3))
+    return ObjectRows(strings("uuid"), strings("frame_id"), strings("object_id"),
+                      table["stamp_ns"].to_numpy().astype(np.int64), xyz)
 
 
 def day_buffers(warehouse: Warehouse, config: Config, date: dt.date, file_ids: set[str]

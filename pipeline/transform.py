@@ -27,7 +27,8 @@ from pipeline.progress import StageProgress
 from pipeline.workspace import StageRun
 from transforms.codewords import DocumentCodewords, GraphPathParams
 from transforms.documents import Annotation, Document, observation_documents
-from transforms.encoding import IntervalTable, encode_document
+from transforms.encoding import IntervalTable, document_objects, encode_document
+from transforms.object_poses import ObjectPoses, object_tracks_of
 from transforms.observations import Frames, ObservationSpans
 from transforms.params import QSRParams
 from transforms.poses import MapPoses, waypoint_name
@@ -123,6 +124,23 @@ def _pose_table(frames: Frames, spans: ObservationSpans, placed: MapPoses,
     })
 
 
+def _object_pose_table(frames: Frames, spans: ObservationSpans, objects: ObjectPoses
+                       ) -> pa.Table:
+    def column(values: np.ndarray) -> pa.Array:
+        return pa.array(values, pa.float64(), mask=np.isnan(values))
+
+    index = spans.start[objects.observation] + objects.frame
+    return pa.table({
+        "obs_id": pa.array(np.asarray(spans.obs_id, object)[objects.observation].tolist(),
+                           pa.string()),
+        "frame": objects.frame.astype(np.int32),
+        "log_time_ns": frames.log_time_ns[index].astype(np.int64),
+        "object_id": pa.array(objects.object_id.tolist(), pa.string()),
+        "x": column(objects.xyz[:, 0]), "y": column(objects.xyz[:, 1]),
+        "z": column(objects.xyz[:, 2]),
+    }, schema=TABLES["object_poses"].schema)
+
+
 def _document_row(doc: Document, stamps_ns: np.ndarray) -> dict:
     first = int(stamps_ns[doc.frame_ranges[0][0]])
     return {"doc_id": doc.doc_id, "obs_id": doc.obs_id, "segmentation": doc.segmentation,
@@ -147,7 +165,7 @@ class ObservationTask:
     camera: np.ndarray
     map_xyz: np.ndarray
     annotations: list[Annotation]
-    objects: dict[str, np.ndarray]
+    objects: dict[str, np.ndarray]  # fixed (3,), or a moving object's track (T, 3)
     qsr: QSRParams
     paths: GraphPathParams
 
@@ -158,8 +176,9 @@ def encode_observation(task: ObservationTask) -> list[tuple[Document, IntervalTa
     encoded = []
     for doc in observation_documents(task.obs_id, task.uuid, task.stamps_ns, task.annotations):
         index = doc.frame_index()
-        table, words = encode_document(task.camera[index], task.map_xyz[index], task.objects,
-                                       task.qsr, task.paths)
+        table, words = encode_document(task.camera[index], task.map_xyz[index],
+                                       document_objects(task.objects, index), task.qsr,
+                                       task.paths)
         # Texts as Python strings: a fixed-width str array pickles every text at the longest's
         # width in UTF-32, and made most of what a worker sent back (16.5 of a day's 18 MB).
         encoded.append((doc, table, replace(words, text=words.text.astype(object))))
@@ -195,9 +214,12 @@ def run_transform(run: StageRun, config: Config, date: dt.date,
     for k in np.flatnonzero(ok):
         start, stop = int(spans.start[k]), int(spans.stop[k])
         uuid = frames.uuid[start]
+        # The observation's own moving objects beside the date's static ones (a tracked
+        # object of a static one's name takes its place, where it is).
+        mine = {**objects, **object_tracks_of(day.objects, int(k), stop - start)}
         tasks.append(ObservationTask(
             spans.obs_id[k], uuid, frames.stamp_ns[start:stop], frames.camera[start:stop],
-            placed.xyz[start:stop], [a for a in annotations if a.uuid == uuid], objects, qsr,
+            placed.xyz[start:stop], [a for a in annotations if a.uuid == uuid], mine, qsr,
             paths))
     documents, intervals, edges, counts = [], [], [], []
     codebook: dict[int, tuple[str, int]] = {}
@@ -237,6 +259,7 @@ def run_transform(run: StageRun, config: Config, date: dt.date,
     outputs = {
         "observations": _observation_table(frames, spans, placed),
         "poses": _pose_table(frames, spans, placed, ok),
+        "object_poses": _object_pose_table(frames, spans, day.objects),
         "documents": pa.Table.from_pylist(documents, schema=TABLES["documents"].schema),
         "qsr_intervals": _concat(intervals, "qsr_intervals"),
         "interval_edges": _concat(edges, "interval_edges"),

@@ -74,6 +74,46 @@ class MapPoses:
     robot_xy: NDArray[np.float64]
 
 
+def points_to_map(recording: str, frame_id: str, stamps_ns: NDArray[np.int64],
+                  points: NDArray[np.float64], buffers: dict[str, TransformBuffer],
+                  robots: dict[str, RobotTrack], camera_height_m: float
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Points of one recording's camera frame to the map, as :func:`map_poses` places joints.
+
+    Parameters
+    ----------
+    recording, frame_id : str
+        The recording and the frame the points are in.
+    stamps_ns : ndarray of int64, shape (n,)
+    points : ndarray of shape (n, k, 3), metres, NaN where unknown
+    buffers, robots, camera_height_m
+        As for :func:`map_poses`: the tf tree where it links ``frame_id`` to ``map``, else
+        the robot pose and pan-tilt.
+
+    Returns
+    -------
+    xyz : ndarray of shape (n, k, 3)
+        The points in the map, metres.
+    origin_xy : ndarray of shape (2,)
+        Where the camera stood (map x, y) at the first stamp.
+
+    Raises
+    ------
+    TransformError
+        No path to the map, or a stamp outside what the recording logged.
+    """
+    buffer = buffers.get(recording)
+    if buffer is not None and frame_id in buffer.frames() and MAP_FRAME in buffer.frames():
+        rigid = buffer.lookup(MAP_FRAME, frame_id, stamps_ns)
+        return rigid.apply(points), rigid.translation[0, :2]
+    if recording in robots:
+        robot = robots[recording]
+        origin = robot.camera_to_map(stamps_ns[:1], np.zeros((1, 1, 3)), camera_height_m)
+        return robot.camera_to_map(stamps_ns, points, camera_height_m), origin[0, 0, :2]
+    raise TransformError(f"no tf from {frame_id!r} to {MAP_FRAME!r} and no robot pose in the "
+                         "recording")
+
+
 def map_poses(frames: Frames, spans: ObservationSpans, buffers: dict[str, TransformBuffer],
               robots: dict[str, RobotTrack], camera_height_m: float) -> MapPoses:
     """Place every observation in the map.
@@ -93,24 +133,10 @@ def map_poses(frames: Frames, spans: ObservationSpans, buffers: dict[str, Transf
     errors: list[str | None] = []
     robot_xy = np.full((len(spans), 2), np.nan)
     for k, (start, stop) in enumerate(zip(spans.start, spans.stop, strict=True)):
-        recording, frame_id = frames.recording[start], frames.frame_id[start]
-        stamps = frames.stamp_ns[start:stop]
-        camera = frames.camera[start:stop]
         try:
-            buffer = buffers.get(recording)
-            if buffer is not None and frame_id in buffer.frames() and MAP_FRAME in buffer.frames():
-                rigid = buffer.lookup(MAP_FRAME, frame_id, stamps)
-                xyz[start:stop] = rigid.apply(camera)
-                robot_xy[k] = rigid.translation[0, :2]
-            elif recording in robots:
-                xyz[start:stop] = robots[recording].camera_to_map(stamps, camera,
-                                                                  camera_height_m)
-                origin = robots[recording].camera_to_map(stamps[:1], np.zeros((1, 1, 3)),
-                                                       camera_height_m)
-                robot_xy[k] = origin[0, 0, :2]
-            else:
-                raise TransformError(f"no tf from {frame_id!r} to {MAP_FRAME!r} and no robot "
-                                     "pose in the recording")
+            xyz[start:stop], robot_xy[k] = points_to_map(
+                frames.recording[start], frames.frame_id[start], frames.stamp_ns[start:stop],
+                frames.camera[start:stop], buffers, robots, camera_height_m)
             errors.append(None)
         except TransformError as err:
             errors.append(str(err))

@@ -356,6 +356,22 @@ _SPECS: tuple[TableSpec, ...] = (
         "joints per observation frame: camera xyz and map xyz, metres",
     ),
     TableSpec(
+        "object_poses",
+        Layer.SILVER,
+        _schema(
+            ("obs_id", pa.string()),
+            ("frame", pa.int32()),  # frame of the observation, as poses.frame
+            ("log_time_ns", pa.int64()),
+            ("object_id", pa.string()),  # object_tracks.object_id: the object's type
+            ("x", pa.float64()),
+            ("y", pa.float64()),
+            ("z", pa.float64()),
+        ),
+        FileLayout.PER_PARTITION,
+        "moving objects per observation frame (from object_tracks): map xyz, metres; null "
+        "unknown",
+    ),
+    TableSpec(
         "key_objects",
         Layer.SILVER,
         _schema(

@@ -84,18 +84,21 @@ class ClipTask:
     clips: list[tuple[str, NDArray[np.int64]]]
     objects: dict[str, dict[str, NDArray[np.float64]]]
     variants: list[tuple[QSRParams, GraphPathParams, str]]
+    tracks: dict[str, NDArray[np.float64]] = dataclasses.field(default_factory=dict)
+    """The observation's moving objects (``object_poses``), (T, 3) each, beside any source's."""
 
 
 def encode_clip_task(task: ClipTask) -> list[list[tuple[str, NDArray, NDArray]]]:
     """Per variant, per clip: (doc_id, codeword ids, counts)."""
-    from transforms.encoding import encode_document
+    from transforms.encoding import document_objects, encode_document
 
     out = []
     for qsr, paths, source in task.variants:
         words = []
+        objects = {**task.objects[source], **task.tracks}  # as the transform stage joins them
         for doc_id, index in task.clips:
             _, bag = encode_document(task.camera[index], task.map_xyz[index],
-                                     task.objects[source], qsr, paths)
+                                     document_objects(objects, index), qsr, paths)
             words.append((doc_id, bag.codeword_id, bag.count))
         out.append(words)
     return out
@@ -127,6 +130,22 @@ def _pose_arrays(poses: pa.Table) -> dict[str, tuple[NDArray, NDArray]]:
     return arrays
 
 
+def _object_tracks(rows: pa.Table, n_frames: int) -> dict[str, NDArray[np.float64]]:
+    """One observation's ``object_poses`` rows as ``{object_id: (n_frames, 3)}``, map metres,
+    NaN where unknown; sorted by object id, as the transform stage orders them."""
+    names = np.array(rows["object_id"].to_pylist(), dtype=object)
+    frames = rows["frame"].to_numpy()
+    xyz = np.stack([rows[k].to_numpy(zero_copy_only=False).astype(np.float64) for k in "xyz"],
+                   axis=1) if rows.num_rows else np.zeros((0, 3))
+    tracks = {}
+    for name in sorted(set(names.tolist())):
+        mine = names == name
+        track = np.full((n_frames, 3), np.nan)
+        track[frames[mine]] = xyz[mine]
+        tracks[name] = track
+    return tracks
+
+
 def _tasks(warehouse: Warehouse, documents: pa.Table, variants: Sequence[Variant]
            ) -> list[ClipTask]:
     encodable = [(v.qsr, v.paths, v.objects) for v in variants]
@@ -145,12 +164,16 @@ def _tasks(warehouse: Warehouse, documents: pa.Table, variants: Sequence[Variant
         poses = warehouse.read_partition("poses", day)
         poses = poses.filter(pc.is_in(poses["obs_id"], value_set=wanted))
         arrays = _pose_arrays(poses)
+        moving = warehouse.read_partition("object_poses", day)
+        moving = moving.filter(pc.is_in(moving["obs_id"], value_set=wanted))
         for obs_id in sorted(by_obs):
             if obs_id not in arrays:
                 raise ExperimentError(f"no poses for observation {obs_id!r} of {day}; run "
                                       f"`awh transform --date {day}` again")
             camera, mapped = arrays[obs_id]
-            tasks.append(ClipTask(camera, mapped, by_obs[obs_id], objects, encodable))
+            tracks = _object_tracks(moving.filter(pc.equal(moving["obs_id"], obs_id)),
+                                    len(camera))
+            tasks.append(ClipTask(camera, mapped, by_obs[obs_id], objects, encodable, tracks))
     return tasks
 
 

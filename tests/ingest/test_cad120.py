@@ -276,6 +276,28 @@ def test_awh_ingest_reads_a_cad120_root(root: Path, tmp_path: Path) -> None:
     clips = documents.filter(pc.equal(documents["segmentation"], "clip"))
     assert clips["label"].to_pylist() == ["arranging_objects"]
 
+    # Its moving objects are placed in the map through the same tf row, on its frames.
+    tracks = wh.read_partition("object_tracks", dt.date(2011, 5, 10)).sort_by(
+        [("object_id", "ascending"), ("frame", "ascending")])
+    placed = wh.read_partition("object_poses", dt.date(2011, 5, 10))
+    assert placed["obs_id"].to_pylist() == [observation["obs_id"]] * tracks.num_rows
+    assert placed["object_id"].to_pylist() == tracks["object_id"].to_pylist()
+    assert placed["frame"].to_pylist() == tracks["frame"].to_pylist()
+    [tf] = wh.read_partition("tf", dt.date(2011, 5, 10)).to_pylist()
+    buffer = TransformBuffer([tf["parent"]], [tf["child"]], [tf["stamp_ns"]],
+                             [[tf["tx"], tf["ty"], tf["tz"]]],
+                             [[tf["qx"], tf["qy"], tf["qz"], tf["qw"]]], [True])
+    camera = np.stack([tracks[c].to_numpy(zero_copy_only=False) for c in "xyz"], axis=1)
+    expected = buffer.lookup("map", tf["child"], tracks["stamp_ns"].to_numpy()).apply(
+        camera[:, None, :].astype(float))[:, 0]
+    got = np.stack([placed[c].to_numpy(zero_copy_only=False) for c in "xyz"], axis=1)
+    np.testing.assert_allclose(got.astype(float), expected, atol=1e-12)
+    assert np.isnan(got.astype(float)).any() and np.isfinite(got.astype(float)).any()
+    # The objects are encoded: with no static object near, every map row is a tracked one.
+    intervals = wh.read_partition("qsr_intervals", dt.date(2011, 5, 10))
+    mapped = intervals.filter(pc.equal(intervals["graph"], "map"))
+    assert set(mapped["object"].to_pylist()) <= {"bowl", "cup", "table"}
+
 
 def test_a_missing_depth_image_leaves_that_frame_unknown(root: Path) -> None:
     (root / "Subject1_rgbd_images" / fx.ACTIVITY / fx.VIDEO_A / "Depth_3.png").unlink()
