@@ -71,15 +71,17 @@ def cli(ctx: click.Context, warehouse: str | None, debug: bool, verbose: bool) -
 
 
 @cli.command()
-@click.option("--config", "config_file", type=click.Path(path_type=Path), metavar="FILE",
-              help="awh.toml to build the warehouse with (default: the paper's parameters).")
+@click.option("--config", "config_file", metavar="FILE|NAME",
+              help="awh.toml to build the warehouse with, or a named configuration (cad120: "
+              "the paper's CAD-120 settings); default: the paper's parameters.")
 @pass_state
-def init(state: CliState, config_file: Path | None) -> None:
+def init(state: CliState, config_file: str | None) -> None:
     """Create a warehouse with its configuration."""
-    from pipeline.config import Config, load_config
+    from pipeline.config import Config
+    from pipeline.named_configs import resolve_config
     from pipeline.workspace import init_warehouse
 
-    config = load_config(config_file) if config_file else Config()
+    config = resolve_config(config_file)[0] if config_file else Config()
     result = init_warehouse(state.root, config)
     if result.created:
         click.echo(f"created warehouse {result.warehouse.root}")

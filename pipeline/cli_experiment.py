@@ -11,6 +11,7 @@ shared options come from :mod:`pipeline.cli_options`.
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 
 import click
 
@@ -59,23 +60,32 @@ def experiment() -> None:
 
 
 @experiment.command("exp1")
-@click.option("--objects", type=click.Choice(["manual", "learned"]), default=None,
+@click.option("--objects", type=click.Choice(["manual", "learned", "tracked"]), default=None,
               help="Key objects to encode with (default: objects.source; another set is "
-              "encoded in memory).")
+              "encoded in memory; tracked: only each clip's moving objects).")
+@click.option("--config", "config_name", metavar="NAME|FILE", default=None,
+              help="Run under a named configuration (cad120: the paper's CAD-120 settings, "
+              "beside its CAD-120 row of Table 1) or an awh.toml; clips are encoded again in "
+              "memory where its encoder differs from the warehouse's.")
 @seeds_option
 @executor_options
 @click.pass_obj
-def exp1(state, objects: str | None, seeds: tuple[int, ...] | None, workers: int,
-         executor_kind: str, scheduler: str | None) -> None:
+def exp1(state, objects: str | None, config_name: str | None, seeds: tuple[int, ...] | None,
+         workers: int, executor_kind: str, scheduler: str | None) -> None:
     """Table 1: random, k-means, LSA, LDA and SVM on the annotated clips."""
     from pipeline.experiments.exp1 import run_exp1
     from pipeline.experiments.report import exp1_lines
+    from pipeline.named_configs import resolve_config
     from pipeline.workspace import stage_run
 
+    named = None
+    if config_name is not None:
+        settings, name = resolve_config(config_name)
+        named = (name or Path(config_name).stem, settings)
     warehouse, config = _open(state)
     with stage_run(warehouse, "experiment_exp1") as run:
         result = run_exp1(run, config, objects, executor_spec(executor_kind, workers, scheduler),
-                          seeds=seeds)
+                          seeds=seeds, named=named)
     _echo_lines(exp1_lines(result))
 
 

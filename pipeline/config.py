@@ -27,7 +27,9 @@ from warehouse.tables import JOINT_NAMES as JOINTS
 
 CALCULI = ("tpcc", "qdc", "qtc")
 QTC_VARIANTS = ("qtc_b", "qtc_c", "qtc_bc")
-OBJECT_SOURCES = ("manual", "learned")
+TRACKED = "tracked"
+"""The object source of datasets with moving objects only (CAD-120): no static key objects."""
+OBJECT_SOURCES = ("manual", "learned", TRACKED)
 DEVICES = ("auto", "cpu", "cuda")
 
 
@@ -70,7 +72,9 @@ class ObservationsSection:
 
 @dataclass(frozen=True)
 class ObjectsSection:
-    source: str = _param("manual", "key objects the encoder uses: manual or learned")
+    source: str = _param("manual", "static key objects the encoder uses: manual, learned, or "
+                         "tracked (none: only each observation's moving objects, which are "
+                         "always used where object_tracks has them)")
     manual_file: str = _param("", "YAML or CSV file of named key objects, imported as the "
                               "manual set")
     voxel_size_m: float = _param(0.02, "learned set: voxel grid the fused sweeps are "
@@ -336,7 +340,7 @@ def validate(config: Config, source: str = "configuration") -> None:
              f"codewords.max_path_nodes = {c.max_path_nodes} must be >= 1")
     _require(c.max_rows >= 1, source, f"codewords.max_rows = {c.max_rows} must be >= 1")
     _require(config.objects.source in OBJECT_SOURCES, source,
-             f"objects.source = {config.objects.source!r}; use manual or learned")
+             f"objects.source = {config.objects.source!r}; use manual, learned or tracked")
     _validate_objects(config, source)
     _require(config.observations.gap_split_s > 0, source, "observations.gap_split_s must be > 0")
     _require(config.observations.tf_margin_s >= 0, source,

@@ -28,6 +28,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import yaml
 
+from pipeline.config import TRACKED
 from pipeline.errors import PipelineError
 from pipeline.workspace import StageRun
 from warehouse.lake import Warehouse
@@ -119,8 +120,12 @@ def key_objects_for(warehouse: Warehouse, source: str, date: dt.date) -> list[Ke
     """The key objects the encoder uses on ``date``.
 
     The newest set of ``source`` dated on or before ``date``; for the manual set, which does
-    not change with the data, the oldest one when none is that old.
+    not change with the data, the oldest one when none is that old. The ``tracked`` source
+    has no static objects: the encoder relates each observation to its own moving objects
+    (``object_poses``) alone.
     """
+    if source == TRACKED:
+        return []
     candidates = []
     for day in warehouse.partitions("key_objects"):
         table = warehouse.read_partition("key_objects", day)

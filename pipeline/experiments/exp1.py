@@ -4,6 +4,11 @@ Random assignment, k-means, LSA, collapsed Gibbs LDA and a supervised SVM are fi
 clips' term-frequency matrix (after the low-pass filter f) and scored against the labels; every
 stochastic method once per model seed (:mod:`.core`). LDA is also scored by held-out perplexity
 (:mod:`.heldout`: 20 % of the clips held out by a split seeded with the configured seed).
+
+Under a named configuration (``--config cad120``) the clips are encoded under its settings (in
+memory, where they differ from the warehouse's), the models take its ``[models]`` values, the
+runs are stored as experiment ``exp1_<name>``, and the figures stand beside that dataset's
+row of the paper's Table 1.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import numpy as np
 import pyarrow as pa
 
 from models.corpus import Corpus, low_pass
-from pipeline.config import Config
+from pipeline.config import Config, graph_path_params, qsr_params
 from pipeline.experiments.core import (
     DETERMINISTIC,
     METHODS,
@@ -56,29 +61,48 @@ class Exp1Result:
     run_ids: dict[str, tuple[str, ...]]
     seeds: tuple[int, ...] = (0,)
     held_out: float = HELD_OUT
+    config_name: str | None = None  # the named configuration it ran under, if any
+
+
+def _same_encoding(a: Config, b: Config, source: str) -> bool:
+    return (qsr_params(a) == qsr_params(b) and graph_path_params(a) == graph_path_params(b)
+            and source == b.objects.source)
 
 
 def clip_corpus(warehouse: Warehouse, config: Config, objects: str | None,
-                executor: Any = None) -> tuple[pa.Table, Corpus]:
-    """The clip documents and their (unfiltered) corpus, stored or re-encoded for ``objects``."""
+                executor: Any = None, *, stored: Config | None = None,
+                name: str | None = None) -> tuple[pa.Table, Corpus]:
+    """The clip documents and their (unfiltered) corpus under ``config``'s encoder and
+    ``objects`` (default: ``config``'s source): the stored one where the warehouse was encoded
+    so (``stored``: its configuration, default ``config``), else encoded again in memory."""
     documents = load_documents(warehouse, "clip")
     if documents.num_rows == 0:
         raise NoAnnotatedDocumentsError("clip")
-    if objects is None or objects == config.objects.source:
+    source = objects or config.objects.source
+    if _same_encoding(config, stored or config, source):
         return documents, stored_corpus(warehouse, documents)
     from pipeline.experiments.encoding import Variant, encode_clips
 
-    variant = Variant.from_config("objects", objects, config, objects=objects)
+    group, value = ("config", name) if name else ("objects", source)
+    variant = Variant.from_config(group, value, config, objects=source)
     return documents, encode_clips(warehouse, documents, [variant], executor)[0]
 
 
 def run_exp1(run: StageRun, config: Config, objects: str | None = None,
-             executor: Any = None, *, seeds: Sequence[int] | None = None) -> Exp1Result:
+             executor: Any = None, *, seeds: Sequence[int] | None = None,
+             named: tuple[str, Config] | None = None) -> Exp1Result:
     """The paper's Table 1 on the clip documents, under each model seed (default: the
-    configured seed); writes every method's runs."""
+    configured seed); writes every method's runs.
+
+    ``config`` is the warehouse's configuration; ``named`` a named configuration (name,
+    settings) to run under instead, as ``--config NAME`` gives it.
+    """
+    stored = config
+    name, config = named if named else (None, config)
     chosen = model_seeds(config, seeds)
     source = objects or config.objects.source
-    documents, full = clip_corpus(run.warehouse, config, objects, executor)
+    documents, full = clip_corpus(run.warehouse, config, objects, executor, stored=stored,
+                                  name=name)
     corpus, _ = low_pass(full, min_documents=config.models.low_pass_min_docs)
     labels = clip_labels(documents, corpus)
     n_labels = len(np.unique(labels))
@@ -86,15 +110,18 @@ def run_exp1(run: StageRun, config: Config, objects: str | None = None,
     settings = FitSettings.from_config(config, n_labels, held_out=HELD_OUT)
     rows, results, run_ids = RunRows(), {}, {}
     extra = {"objects": source, "low_pass": config.models.low_pass_min_docs}
+    experiment = f"exp1_{name}" if name else "exp1"
+    if name:
+        extra["config"] = name
     fits = sum(1 if m in DETERMINISTIC else len(chosen) for m in METHODS)
     with StageProgress("exp1", fits, "fits") as progress:
         for method in METHODS:
             results[method] = fit_seeds(method, corpus, labels, settings, chosen)
-            run_ids[method] = tuple(rows.add("exp1", r, corpus, extra, seeds=chosen)
+            run_ids[method] = tuple(rows.add(experiment, r, corpus, extra, seeds=chosen)
                                     for r in results[method])
             progress.advance(len(results[method]), detail=method)
     date = latest_date(documents)
     rows.write(run, date)
     run.input_fingerprint = corpus_fingerprint(corpus)
     return Exp1Result(source, date, corpus.shape[0], n_labels, full.shape[1], corpus.shape[1],
-                      results, run_ids, chosen, HELD_OUT)
+                      results, run_ids, chosen, HELD_OUT, name)

@@ -1,4 +1,5 @@
-"""The paper's published figures (Duckworth et al.), the Mobile Robot Dataset.
+"""The paper's published figures (Duckworth et al.): the Mobile Robot Dataset, and CAD-120's
+row of Table 1.
 
 Kept apart from the experiments, so that the report and the CLI's text lines read them without
 importing what the experiments need (torch, for Experiment 3).
@@ -19,6 +20,19 @@ PAPER_TABLE1 = {
     "accuracy": {"random": (0.12, 0.12), "svm": (0.78, 0.80)},
 }
 """The Mobile Robot Dataset half of the paper's Table 1."""
+
+PAPER_TABLE1_CAD120 = {
+    # metric -> method -> value; the paper gives no "# classified" for CAD-120 (its footnote:
+    # the 0.3 threshold applies to the Mobile Robot Dataset only).
+    "v_measure": {"random": 0.18, "kmeans": 0.63, "lsa": 0.76, "lda": 0.74, "svm": 0.84},
+    "mutual_info": {"random": 0.41, "kmeans": 1.33, "lsa": 1.72, "lda": 1.66, "svm": 1.93},
+    "nmi": {"random": 0.18, "kmeans": 0.63, "lsa": 0.76, "lda": 0.75, "svm": 0.84},
+    "accuracy": {"random": 0.10, "svm": 0.81},
+}
+"""The CAD-120 half of the paper's Table 1 (124 clips, 10 activities)."""
+
+PAPER_CAD120_CODEBOOK = (5520, 958)
+"""CAD-120's codebook in the paper: codewords, and those left after the low-pass filter."""
 
 PAPER_EXP2A = {"lda": 0.90, "lsa": 0.56}
 """Experiment 2A: the mean matched cosine similarity of clip and concat topics."""

@@ -11,11 +11,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pipeline.config import Config
+from pipeline.config import TRACKED, Config
 from pipeline.experiments.core import METHODS
 from pipeline.experiments.exp1 import Exp1Result
 from pipeline.experiments.exp2 import Exp2aResult, Exp2bResult
-from pipeline.experiments.paper import PAPER_EXP2A, PAPER_TABLE1, PAPER_TABLE2, PAPER_TABLE3
+from pipeline.experiments.paper import (
+    PAPER_CAD120_CODEBOOK,
+    PAPER_EXP2A,
+    PAPER_TABLE1,
+    PAPER_TABLE1_CAD120,
+    PAPER_TABLE2,
+    PAPER_TABLE3,
+)
 from pipeline.experiments.sensitivity import SENSITIVITY_METHODS, SensitivityResult
 from pipeline.experiments.summary import Spread, metric_values, seeds_line
 
@@ -42,14 +49,22 @@ def _with_seeds(lines: list[str], seeds: tuple[int, ...], with_lsa: bool = True)
 
 
 def exp1_lines(result: Exp1Result) -> list[str]:
-    """Table 1, ours (the paper's in brackets: the same object source)."""
+    """Table 1, ours (the paper's in brackets: the same object source; under the named
+    configuration ``cad120``, or with only tracked objects, the paper's CAD-120 row)."""
     column = 1 if result.objects == "manual" else 0
+    # Only CAD-120 has moving objects and no static ones: the Mobile Robot row would mislead.
+    cad120 = result.config_name == "cad120" or result.objects == TRACKED
     many = len(result.seeds) > 1
     width = 20 if many else 16
+    where = (f"configuration {result.config_name}, " if result.config_name else "")
+    paper_note = ("  (the paper's CAD-120 figures in brackets; its codebook: "
+                  f"{PAPER_CAD120_CODEBOOK[0]:,} codewords, {PAPER_CAD120_CODEBOOK[1]:,} after "
+                  "the low-pass filter, 124 clips, 10 activities)" if cad120 else
+                  "  (the paper's Mobile Robot Dataset figures in brackets)")
     lines = [f"experiment 1: {result.n_documents} clip documents, {result.n_labels} labels, "
-             f"{result.objects} key objects; codebook {result.codebook:,} codewords, "
+             f"{where}{result.objects} key objects; codebook {result.codebook:,} codewords, "
              f"{result.vocabulary:,} after the low-pass filter; stored under {result.date}",
-             "  (the paper's Mobile Robot Dataset figures in brackets)",
+             paper_note,
              _held_out_line(result.held_out, "LDA"),
              f"  {'metric':<14}" + "".join(f"{TITLES[m]:>{width}}" for m in METHODS)]
     metrics = ("n_classified", "v_measure", "homogeneity", "completeness", "mutual_info",
@@ -64,9 +79,12 @@ def exp1_lines(result: Exp1Result) -> list[str]:
                 text = values.text(digits=1)
             else:
                 text = values.text(digits=0 if metric == "n_classified" else 2)
-            paper = PAPER_TABLE1.get(metric, {}).get(method)
-            if paper is not None:
-                p = paper[column]
+            if cad120:
+                p = PAPER_TABLE1_CAD120.get(metric, {}).get(method)
+            else:
+                paper = PAPER_TABLE1.get(metric, {}).get(method)
+                p = None if paper is None else paper[column]
+            if p is not None:
                 text += f" ({p})" if metric == "n_classified" else f" ({p:.2f})"
             cells.append(f"{text:>{width}}")
         lines.append(f"  {metric:<14}" + "".join(cells))
