@@ -340,7 +340,8 @@ def validate(config: Config, source: str = "configuration") -> None:
              f"codewords.max_path_nodes = {c.max_path_nodes} must be >= 1")
     _require(c.max_rows >= 1, source, f"codewords.max_rows = {c.max_rows} must be >= 1")
     _require(config.objects.source in OBJECT_SOURCES, source,
-             f"objects.source = {config.objects.source!r}; use manual, learned or tracked")
+             f"objects.source = {config.objects.source!r}; use manual or learned (static "
+             "key objects), or tracked (moving objects only)")
     _validate_objects(config, source)
     _require(config.observations.gap_split_s > 0, source, "observations.gap_split_s must be > 0")
     _require(config.observations.tf_margin_s >= 0, source,
