@@ -43,10 +43,16 @@ def report_settings(config: Config) -> ReportSettings:
 
 def paper_figures() -> PaperFigures:
     """The paper's Tables 1 to 3 and Experiment 2A's similarities, as the experiments hold them."""
-    from pipeline.experiments.paper import PAPER_EXP2A, PAPER_TABLE1, PAPER_TABLE2, PAPER_TABLE3
+    from pipeline.experiments.paper import (
+        PAPER_EXP2A,
+        PAPER_TABLE1,
+        PAPER_TABLE1_CAD120,
+        PAPER_TABLE2,
+        PAPER_TABLE3,
+    )
 
     return PaperFigures(table1=PAPER_TABLE1, exp2a=PAPER_EXP2A, table2=PAPER_TABLE2,
-                        table3=PAPER_TABLE3)
+                        table3=PAPER_TABLE3, table1_cad120=PAPER_TABLE1_CAD120)
 
 
 def _write(path: Path, text: str) -> Path:

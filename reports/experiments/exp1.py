@@ -30,6 +30,10 @@ from .runs import (
     seeds_note,
 )
 
+CAD120_EXPERIMENT = "exp1_cad120"
+CAD120_SET = "CAD-120 settings"
+"""The runs of ``awh experiment exp1 --config cad120``, shown beside the paper's CAD-120 row."""
+
 TOPIC_WORDS_SHOWN = 3
 """Codewords shown per topic in the topic-word summaries."""
 
@@ -41,6 +45,9 @@ def exp1_sets(warehouse: Warehouse
     by_source: dict[str, list[Run]] = {}
     for run in find_runs(warehouse, "exp1"):
         by_source.setdefault(str(run.params.get("objects", "configured")), []).append(run)
+    cad120 = find_runs(warehouse, CAD120_EXPERIMENT)  # `exp1 --config cad120`
+    if cad120:
+        by_source[CAD120_SET] = cad120
     out, groups = {}, {}
     for source, runs in sorted(by_source.items()):
         latest = [r for r in runs if r.date == runs[0].date]
@@ -49,18 +56,29 @@ def exp1_sets(warehouse: Warehouse
     return out, groups
 
 
+def _paper_value(paper: PaperFigures, source: str, metric: str, method: str) -> float | None:
+    """The paper's figure beside a cell: its CAD-120 row for the cad120 runs, else the Mobile
+    Robot Dataset's column of the same object source."""
+    if source == CAD120_SET:
+        return paper.table1_cad120.get(metric, {}).get(method)
+    pair = paper.table1.get(metric, {}).get(method)
+    return pair[1 if source == "manual" else 0] if pair else None
+
+
 def table1(warehouse: Warehouse, sets: dict[str, dict[str, Run]],
            groups: dict[str, dict[str, list[Run]]], paper: PaperFigures) -> str:
     if not sets:
         return html.not_run("Experiment 1", "awh experiment exp1")
     parts = []
     for source, by_method in sets.items():
-        column = 1 if source == "manual" else 0
+        cad120 = source == CAD120_SET
         methods = [m for m in METHODS if m in by_method]
         seeds = groups[source]
         scores = scores_of(warehouse, [r.run_id for g in seeds.values() for r in g])
         any_run = next(iter(by_method.values()))
-        parts.append(f"<h3>{html.esc(source)} key objects</h3>")
+        title = f"{source} (configuration cad120; the paper's CAD-120 row)" if cad120 else (
+            f"{source} key objects")
+        parts.append(f"<h3>{html.esc(title)}</h3>")
         parts.append(html.para(
             f"{any_run.n_documents:,} clip documents, vocabulary {any_run.vocabulary_size:,} "
             f"codewords after the low-pass filter; runs of {any_run.date}. Each cell: ours, "
@@ -73,21 +91,20 @@ def table1(warehouse: Warehouse, sets: dict[str, dict[str, Run]],
             line: list[Any] = [METRIC_TITLES[metric]]
             for m in methods:
                 mean, sd = mean_sd(scores, seeds[m], metric)
-                p = paper.table1.get(metric, {}).get(m)
-                line += ours_paper(mean, p[column] if p else None,
+                line += ours_paper(mean, _paper_value(paper, source, metric, m),
                                     integer=metric == "n_classified", sd=sd,
                                     digits=DIGITS.get(metric, 2))
             table_rows.append(line)
         parts.append(html.table(headers, table_rows, wide=True))
         parts.append(notes(by_method[m] for m in methods))
         ours = [mean_sd(scores, seeds[m], "v_measure")[0] for m in methods]
-        theirs = [(paper.table1.get("v_measure", {}).get(m) or (np.nan, np.nan))[column]
-                  for m in methods]
+        theirs = [_paper_value(paper, source, "v_measure", m) for m in methods]
         png = figures.paired_bars([TITLES[m] for m in methods],
-                                  [np.nan if v is None else v for v in ours], theirs,
+                                  [np.nan if v is None else v for v in ours],
+                                  [np.nan if v is None else v for v in theirs],
                                   "V-measure")
         parts.append(html.figure(png, "bars of V-measure, ours beside the paper's",
-                                 f"V-measure by method, {source} key objects: ours (blue), "
+                                 f"V-measure by method, {title}: ours (blue), "
                                  "the paper's (grey)."))
     return "\n".join(parts)
 

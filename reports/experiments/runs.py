@@ -40,12 +40,14 @@ class PaperFigures:
     exp2a : method -> mean matched cosine similarity
     table2 : (group, value) -> (codebook size, LSA, LDA, SVM V-measure)
     table3 : method (lda, vb, svm) -> V-measure
+    table1_cad120 : metric -> method -> value, the CAD-120 half of Table 1
     """
 
     table1: Mapping[str, Mapping[str, tuple[float, float]]] = field(default_factory=dict)
     exp2a: Mapping[str, float] = field(default_factory=dict)
     table2: Mapping[tuple[str, str], tuple[float, ...]] = field(default_factory=dict)
     table3: Mapping[str, float] = field(default_factory=dict)
+    table1_cad120: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -113,3 +113,15 @@ def test_exp1_under_cad120_prints_the_papers_cad120_row(capsys, warehouse: Path)
     sizes = [int(line.split("codebook ")[1].split(" ")[0].replace(",", ""))
              for line in (out.splitlines()[0], plain.splitlines()[0])]
     assert sizes[0] != sizes[1] and np.all(np.array(sizes) > 0)
+
+
+def test_the_experiments_report_shows_the_cad120_runs(capsys, warehouse: Path):
+    assert _awh(capsys, "--warehouse", str(warehouse), "experiment", "exp1",
+                "--config", "cad120")[0] == 0
+    code, out, err = _awh(capsys, "--warehouse", str(warehouse), "report", "experiments")
+    assert code == 0, err
+    path = Path(out.split("wrote the experiments report: ")[1].splitlines()[0])
+    page = path.read_text()
+    assert "CAD-120 settings (configuration cad120; the paper&#x27;s CAD-120 row)" in page or \
+        "CAD-120 settings (configuration cad120; the paper's CAD-120 row)" in page
+    assert "0.84" in page  # the paper's SVM V-measure on CAD-120
