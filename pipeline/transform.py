@@ -1,5 +1,7 @@
 """The transform stage of one date: bronze skeletons to observations, poses, documents,
-intervals, interval edges, codeword counts and the codebook (DESIGN §7, §8).
+intervals, interval edges, codeword counts and the codebook (DESIGN §7, §8); bronze object
+tracks (CAD-120's moving objects) to ``object_poses``, each observation encoded against its
+own moving objects beside the date's static key objects.
 
 Everything written is a whole partition of date D, replaced atomically, and computed from D's
 skeletons, the transforms and robot states D needs wherever they were logged (a recording's
