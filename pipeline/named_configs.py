@@ -9,7 +9,10 @@ read from a file.
 Δ = [0.15, 0.4, 0.8, 1.0] m, five regions touch, near, medium, far and ignore; graph paths of
 up to η = 3 nodes over ρ = 1 row; and no static key objects, since CAD-120's objects move:
 each video is related to its own tracked objects (``object_poses``), named by their type, as
-the paper names dynamic objects. The first night of online VB starts with 10 topics, the
+the paper names dynamic objects. QTC's quantisation is 0.01 m a frame, the finer of the two
+the authors' configurations used (the paper gives none for CAD-120): its videos run at 30 frames
+a second, where a reaching hand moves 1 to 3 cm a frame and the default 0.1 m would call every
+movement slower than 3 m/s still. The first night of online VB starts with 10 topics, the
 number of latent concepts the paper finds on CAD-120 (there are no key objects to count).
 """
 
@@ -24,7 +27,8 @@ from pipeline.errors import ConfigError
 NAMED_CONFIGS: dict[str, dict[str, dict[str, Any]]] = {
     "cad120": {
         "qsr": {"qdc_boundaries_m": [0.15, 0.4, 0.8, 1.0],
-                "qdc_labels": ["touch", "near", "medium", "far", "ignore"]},
+                "qdc_labels": ["touch", "near", "medium", "far", "ignore"],
+                "qtc_quantisation_m": 0.01},
         "codewords": {"max_path_nodes": 3, "max_rows": 1},
         "objects": {"source": TRACKED},
         "vb": {"initial_topics": 10},

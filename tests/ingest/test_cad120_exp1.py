@@ -33,8 +33,8 @@ def test_the_cad120_configuration_holds_the_papers_settings():
     assert qsr.qdc_labels == ("touch", "near", "medium", "far", "ignore")
     assert (paths.max_length, paths.max_rows) == (3, 1)
     assert config.objects.source == "tracked"
-    # Everything else is the default.
-    assert qsr.qtc_quantisation == 0.1 and qsr.filter_window == 10
+    # QTC fine enough for 30 frames a second; everything else is the default.
+    assert qsr.qtc_quantisation == 0.01 and qsr.filter_window == 10
     assert config.models.low_pass_min_docs == 5
 
 
@@ -85,12 +85,13 @@ def test_each_clip_is_encoded_with_its_moving_cup(warehouse: Path):
     assert set(mapped["object"].to_pylist()) == {"cup"}  # the door is always beyond 1 m
     values = {v.split("|")[0] for v in mapped["value"].to_pylist()}
     assert {"touch", "near", "medium"} <= values  # the hand reaches the cup
-    # The carried cup moves in the map, frame by frame (at 15 mm a frame, under the 0.1 m
-    # QTC quantisation: its QTC symbols stay 0 here; tests/transforms test the symbols).
+    # The carried cup moves in the map, frame by frame (at 15 mm a frame, under the warehouse's
+    # 0.1 m QTC quantisation: its QTC symbols stay 0 here; tests/transforms test the symbols).
     moving = [np.all(np.abs(np.diff(placed.filter(pc.equal(placed["obs_id"], obs))["x"]
                                     .to_numpy())) > 0.01)
               for obs in set(placed["obs_id"].to_pylist())]
     assert sum(moving) == clips.VIDEOS_PER_ACTIVITY  # the carried cups
+    assert {v.split("|")[1] for v in mapped["value"].to_pylist()} == {"0,0"}
 
 
 def test_exp1_under_cad120_prints_the_papers_cad120_row(capsys, warehouse: Path):
