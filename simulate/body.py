@@ -99,7 +99,7 @@ def _to_body(points: np.ndarray, xy: np.ndarray, heading: np.ndarray) -> np.ndar
     return np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], -1)
 
 
-def _arm_ik(shoulder: np.ndarray, hand: np.ndarray, l1: float, l2: float, side: float
+def arm_ik(shoulder: np.ndarray, hand: np.ndarray, l1: float, l2: float, side: float
             ) -> tuple[np.ndarray, np.ndarray]:
     """Elbow and (reach-clamped) hand of a two-link arm, body frame, shapes (n, 3)."""
     d = hand - shoulder
@@ -116,7 +116,7 @@ def _arm_ik(shoulder: np.ndarray, hand: np.ndarray, l1: float, l2: float, side: 
     return shoulder + a * u + b * n, hand
 
 
-def _lean(p: np.ndarray, pelvis: np.ndarray, lam: np.ndarray) -> np.ndarray:
+def lean_forward(p: np.ndarray, pelvis: np.ndarray, lam: np.ndarray) -> np.ndarray:
     """Tilt points forward about the pelvis by ``lam`` radians (shapes (n, 3), (n, 3), (n,))."""
     r = p - pelvis
     c, s = np.cos(lam), np.sin(lam)
@@ -199,7 +199,7 @@ def pose_sequence(plan: Plan, dims: Dimensions, t: np.ndarray, sway_phase: float
                                              zero + dims.shoulder_z], -1),
     }
     for name, p in upper.items():
-        out[:, J[name]] = _lean(p, pelvis, lam)
+        out[:, J[name]] = lean_forward(p, pelvis, lam)
 
     # Arms: a swinging rest pose blended towards the targets, then two-link IK.
     for hand, (side, prefix, leg_phase) in enumerate(((1.0, "left", phi + np.pi),
@@ -213,7 +213,7 @@ def pose_sequence(plan: Plan, dims: Dimensions, t: np.ndarray, sway_phase: float
             [np.sin(alpha + beta), zero + 0.05 * side, -np.cos(alpha + beta)], -1)
         w = weights[hand][:, None]
         goal = (1 - w) * hand_rest + w * targets[hand]
-        elbow, hand_pos = _arm_ik(shoulder, goal, dims.upper_arm, dims.forearm, side)
+        elbow, hand_pos = arm_ik(shoulder, goal, dims.upper_arm, dims.forearm, side)
         out[:, J[f"{prefix}_elbow"]], out[:, J[f"{prefix}_hand"]] = elbow, hand_pos
 
     # Body frame -> map frame.
