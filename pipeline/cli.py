@@ -179,8 +179,11 @@ def ingest(state: CliState, paths: tuple[Path, ...], force: bool, quiet_period: 
 @click.option("--start-date", callback=parse_date, default="2026-12-07", show_default=True,
               help="First day, YYYY-MM-DD.")
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--format", "fmt", type=click.Choice(["mcap", "rosbag2", "rosbag1", "leeds"]),
-              default="mcap", show_default=True)
+@click.option("--format", "fmt",
+              type=click.Choice(["mcap", "rosbag2", "rosbag1", "leeds", "cad120"]),
+              default="mcap", show_default=True,
+              help="Robot logs, or cad120: a CAD-120-shaped dataset in its own layout (of the "
+                   "other options only --seed and --videos-per-activity apply).")
 @click.option("--robots", type=click.IntRange(min=1), default=1, show_default=True)
 @click.option("--people-per-day", type=click.IntRange(min=1), default=None,
               help="Visitors per day (default: the paper's deployment).")
@@ -202,8 +205,11 @@ def ingest(state: CliState, paths: tuple[Path, ...], force: bool, quiet_period: 
                    "-name to leave one out (jitter, left_right_swap, edge_loss, hand_snap, "
                    "object_merge, shared_objects, interruptions, partial_views, "
                    "boundary_noise).")
+@click.option("--videos-per-activity", type=click.IntRange(1, 20), default=3, show_default=True,
+              help="cad120: videos of each activity per subject.")
 def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
-             people_per_day: int | None, difficulty_spec: str, **deployment: object) -> None:
+             people_per_day: int | None, difficulty_spec: str, videos_per_activity: int,
+             **deployment: object) -> None:
     """Simulate robots watching a kitchen; write real robot logs with ground truth."""
     from simulate.api import DEFAULT_PEOPLE_PER_DAY, SimulationParams
     from simulate.api import simulate as run_simulation
@@ -216,8 +222,16 @@ def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
                               robots=robots,
                               people_per_day=people_per_day or DEFAULT_PEOPLE_PER_DAY,
                               difficulty=Difficulty.parse(difficulty_spec),
+                              videos_per_activity=videos_per_activity,
                               **deployment)  # type: ignore[arg-type]
     summary = run_simulation(params)
+    if fmt == "cad120":
+        click.echo(f"simulated a CAD-120 set into {out}: {summary.observations} videos of "
+                   f"{summary.people_observed} subjects, {summary.skeleton_messages:,} frames "
+                   f"(mean {summary.poses_per_observation_mean:.0f} per video)")
+        for label, count in summary.label_counts.items():
+            click.echo(f"    {label:<28} {count:>4}")
+        return
     click.echo(f"simulated {summary.days} days x {summary.robots} robot(s) into {out}")
     click.echo(f"  people observed     {summary.people_observed} (of {summary.people_visited} "
                "visitors)")

@@ -7,6 +7,11 @@ Output layout under ``params.out``, ``--layout daily`` (the default)::
     <out>/<robot>/<YYYY-MM-DD>/<robot>_<YYYY-MM-DD>.bag       --format rosbag1
     <out>/<robot>/<YYYY-MM-DD>/<YYYY-MM-DD>_<HH:MM:SS>_<uuid>/   --format leeds (DESIGN §5)
 
+``--format cad120`` writes no robot logs but a CAD-120-shaped dataset, in that dataset's layout
+(:mod:`simulate.writers.cad120`; its ground truth in ``<out>/ground_truth/`` differs)::
+
+    <out>/Subject<N>_annotations/<activity>/..., <out>/Subject<N>_rgbd_images/<activity>/<id>/
+
 ``--layout deployment`` writes split recordings named after their local start time
 (:mod:`simulate.layouts`)::
 
@@ -43,6 +48,7 @@ from simulate.recorder import SplitRule
 from simulate.schedule import DAILY, deployment_span
 from simulate.world import default_world
 from simulate.writers import WRITERS
+from simulate.writers.cad120 import Cad120Options, write_cad120
 from simulate.writers.frames import FramesWriter
 from simulate.writers.ground_truth import GroundTruthWriter
 
@@ -50,7 +56,9 @@ logger = logging.getLogger(__name__)
 
 #: Visitors per day of the default deployment (about 41 of them observed, as in the paper).
 DEFAULT_PEOPLE_PER_DAY = 95
-FORMATS = tuple(WRITERS)
+#: Formats of robot-day logs (:data:`simulate.writers.WRITERS`) and ``cad120``, a CAD-120-shaped
+#: dataset (:mod:`simulate.writers.cad120`).
+FORMATS = (*WRITERS, "cad120")
 LAYOUTS = ("daily", "deployment")
 
 
@@ -82,7 +90,8 @@ class SimulationParams:
     seed : int
         Seed of every random stream.
     format : str
-        ``mcap``, ``rosbag2``, ``rosbag1`` or ``leeds``.
+        ``mcap``, ``rosbag2``, ``rosbag1``, ``leeds`` or ``cad120`` (a CAD-120-shaped dataset:
+        only ``seed`` and ``videos_per_activity`` apply to it).
     robots : int
         Robots observing the same kitchen (1 to 16: a fleet; robot k starts its round at
         waypoint k, so beyond the waypoints they double up).
@@ -114,6 +123,8 @@ class SimulationParams:
     around_the_clock : bool
         Deployment: one recording for the whole deployment, people and robots active through
         the night, rather than one recording per day ending at about 01:00.
+    videos_per_activity : int
+        ``cad120``: videos of each activity per subject (1 to 20; the dataset has about 3).
     """
 
     out: Path
@@ -134,6 +145,7 @@ class SimulationParams:
     split_mb: float | None = None
     around_the_clock: bool = False
     difficulty: Difficulty = field(default_factory=Difficulty)
+    videos_per_activity: int = 3
 
     def __post_init__(self) -> None:
         checks = (
@@ -156,6 +168,10 @@ class SimulationParams:
              "observation, not split recordings)"),
             ("around-the-clock", self.layout == "deployment" or not self.around_the_clock,
              "False with --layout daily (it needs --layout deployment)"),
+            ("videos-per-activity", 1 <= self.videos_per_activity <= 20, "between 1 and 20"),
+            ("format", self.layout == "daily" or self.format != "cad120",
+             "mcap, rosbag2 or rosbag1 with --layout deployment (a CAD-120 set is no robot "
+             "recording)"),
         )
         for name, ok, bound in checks:
             if not ok:
@@ -279,6 +295,24 @@ def _summarise(days: list[DayResult], params: SimulationParams, files: list[str]
         files=tuple(files))
 
 
+def _simulate_cad120(params: SimulationParams, out: Path) -> SimulationSummary:
+    """A CAD-120-shaped set, its counts in the summary's terms: a subject is a visitor, a
+    video an observation and an annotated clip, a recording day a day."""
+    written = write_cad120(out, params.seed,
+                           Cad120Options(videos_per_activity=params.videos_per_activity))
+    c = written.counts
+    return SimulationSummary(
+        days=c["days"], robots=0, people_visited=len(c["subjects"]),
+        people_observed=len(c["subjects"]), observations=c["videos"],
+        poses_per_observation_mean=c["frames_per_video_mean"],
+        poses_per_observation_std=c["frames_per_video_std"], clips=c["videos"],
+        poses_per_clip_mean=c["frames_per_video_mean"],
+        poses_per_clip_std=c["frames_per_video_std"],
+        label_counts=dict(c["videos_per_activity"]), no_activity_share=0.0,
+        skeleton_messages=c["frames"], cloud_points=0, difficulty="cad120",
+        files=tuple(written.files))
+
+
 def simulate(params: SimulationParams) -> SimulationSummary:
     """Simulate a deployment and write its logs and ground truth.
 
@@ -300,6 +334,8 @@ def simulate(params: SimulationParams) -> SimulationSummary:
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise OutputExistsError(str(out))
     out.mkdir(parents=True, exist_ok=True)
+    if params.format == "cad120":
+        return _simulate_cad120(params, out)
     world = default_world()
     truth = GroundTruthWriter(out / "ground_truth")
     frames = FramesWriter(out / "ground_truth" / "frames.parquet")

@@ -125,17 +125,20 @@ class _Stage:
 
 
 
-def _durations(script: Script, subject: Subject, rng: np.random.Generator) -> np.ndarray:
+def _durations(script: Script, subject: Subject, rng: np.random.Generator, time_scale: float
+               ) -> np.ndarray:
     """Frames per step (at least 8)."""
-    base = np.array([SECONDS[s.label] for s in script.steps])
+    base = np.array([SECONDS[s.label] for s in script.steps]) * time_scale
     seconds = base * subject.speed * rng.lognormal(0.0, subject.noise, len(base))
     return np.maximum(np.round(seconds * FRAME_RATE_HZ), 8).astype(int)
 
 
-def act(script: Script, subject: Subject, rng: np.random.Generator) -> Video:
-    """Act out one video's script (see the module docstring)."""
+def act(script: Script, subject: Subject, rng: np.random.Generator, time_scale: float = 1.0
+        ) -> Video:
+    """Act out one video's script (see the module docstring); ``time_scale`` shortens (below 1)
+    or lengthens every sub-activity."""
     stage = _Stage(script, subject, rng)
-    frames = _durations(script, subject, rng)
+    frames = _durations(script, subject, rng, time_scale)
     n = int(frames.sum())
     t = np.arange(n) / FRAME_RATE_HZ
     dims = Dimensions.draw(subject.height, rng)

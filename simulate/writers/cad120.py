@@ -74,12 +74,15 @@ class Cad120Options:
         A subset of :data:`simulate.cad120_script.ACTIVITIES`.
     png_compression : int
         zlib level of the PNG images, 0-9 (3: fast, and flat images stay small).
+    time_scale : float
+        Factor on every sub-activity's duration (tests write short videos with it).
     """
 
     videos_per_activity: int = 3
     subjects: tuple[str, ...] = SUBJECTS
     activities: tuple[str, ...] = ACTIVITIES
     png_compression: int = 3
+    time_scale: float = 1.0
 
 
 @dataclass
@@ -183,7 +186,7 @@ def _write_video(out: Path, planned: PlannedVideo, seed: int, options: Cad120Opt
     rng = stream(seed, *planned.key)
     script = draw_script(planned.activity, rng)
     camera = draw_camera(rng)
-    video = act(script, planned.subject, rng)
+    video = act(script, planned.subject, rng, options.time_scale)
     folder = out / f"{planned.subject.name}_annotations" / planned.activity
     folder.mkdir(parents=True, exist_ok=True)
     vid = planned.video

@@ -97,6 +97,7 @@ class Cad120Truth:
         for v in self.videos:
             per_activity[v[2]] = per_activity.get(v[2], 0) + 1
         return {"format": "cad120", "seed": seed, "subjects": sorted({v[1] for v in self.videos}),
+                "days": len({v[0][:4] for v in self.videos}),
                 "videos": len(self.videos), "frames": int(sum(frames)),
                 "frames_per_video_mean": round(float(np.mean(frames)), 3) if frames else 0.0,
                 "frames_per_video_std": round(float(np.std(frames)), 3) if frames else 0.0,
