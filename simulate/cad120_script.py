@@ -37,8 +37,8 @@ OBJECT_SIZES: dict[str, tuple[float, float, float]] = {
 
 #: Nominal duration of a sub-activity, seconds (a subject's speed and noise scale it).
 SECONDS: dict[str, float] = {
-    "reaching": 1.1, "moving": 1.3, "placing": 1.0, "opening": 1.5, "closing": 1.2,
-    "pouring": 2.4, "eating": 2.6, "drinking": 2.0, "scrubbing": 3.0, "null": 0.9,
+    "reaching": 0.9, "moving": 1.0, "placing": 0.8, "opening": 1.2, "closing": 1.0,
+    "pouring": 1.8, "eating": 2.0, "drinking": 1.5, "scrubbing": 2.2, "null": 0.7,
 }
 
 #: The affordance an object acted on has in a sub-activity (the others are ``stationary``).
