@@ -77,10 +77,11 @@ class Camera:
 
 def draw_camera(rng: np.random.Generator) -> Camera:
     """A tripod camera on the far side of the table, a little off centre, tilted down at it."""
-    position = (float(rng.uniform(-0.2, 0.2)), float(rng.uniform(-1.85, -1.6)),
+    position = (float(rng.uniform(-0.2, 0.2)), float(rng.uniform(-1.9, -1.7)),
                 float(rng.uniform(1.1, 1.4)))
+    # Tilted enough to see the table top, not so much that the head leaves the image.
     return Camera(position, yaw=float(rng.uniform(-0.08, 0.08)),
-                  tilt=float(rng.uniform(0.30, 0.42)))
+                  tilt=float(rng.uniform(0.12, 0.22)))
 
 
 def project(points: np.ndarray) -> np.ndarray:

@@ -90,10 +90,10 @@ class Script:
     steps: tuple[Step, ...]
 
 
-def _pick(rng: np.random.Generator, obj: int, to: str) -> list[Step]:
-    return [Step("reaching", obj), Step("moving", obj, to="over:" + to.split(":")[1]
-                                        if to.startswith("stack") else "lift"),
-            Step("placing", obj, to=to)]
+def _pick(obj: int, to: str) -> list[Step]:
+    """Reach for object ``obj``, lift it (over the stack it goes on) and put it at ``to``."""
+    lift = "over:" + to.partition(":")[2] if to.startswith("stack") else "lift"
+    return [Step("reaching", obj), Step("moving", obj, to=lift), Step("placing", obj, to=to)]
 
 
 def _pauses(rng: np.random.Generator, steps: list[Step]) -> list[Step]:
@@ -113,7 +113,7 @@ def _arranging(rng: np.random.Generator) -> Script:
     objects = ("plate", "bowl", "cup")
     steps: list[Step] = []
     for k, i in enumerate(rng.permutation(3)):
-        steps += _pick(rng, int(i), f"slot:{3 + k}")
+        steps += _pick(int(i), f"slot:{3 + k}")
     return Script("arranging_objects", objects, ("slot:0", "slot:1", "slot:2"), tuple(steps))
 
 
@@ -171,7 +171,7 @@ def _stacking(rng: np.random.Generator) -> Script:
     steps: list[Step] = []
     below = base
     for i in rest:
-        steps += _pick(rng, i, f"stack:{below}")
+        steps += _pick(i, f"stack:{below}")
         below = i
     return Script("stacking_objects", (kind,) * 3, ("slot:0", "slot:1", "slot:2"),
                   tuple(steps))
@@ -199,7 +199,7 @@ def _unstacking(rng: np.random.Generator) -> Script:
     kind = "plate" if rng.random() < 0.5 else "bowl"
     steps: list[Step] = []
     for k, i in enumerate((2, 1)):  # from the top of the stack down
-        steps += _pick(rng, i, f"slot:{k + 1}")
+        steps += _pick(i, f"slot:{k + 1}")
     return Script("unstacking_objects", (kind,) * 3, ("slot:0", "stack:0", "stack:1"),
                   tuple(steps))
 
