@@ -95,6 +95,7 @@ class _Stage:
         for i, start in enumerate(script.starts):
             self.pos[i] = self.place(start, i)
         self.start = self.pos.copy()
+        self.open_doors: set[int] = set()
 
     def place(self, where: str, i: int) -> np.ndarray:
         """Where object i's centre goes for ``slot:n``, ``stack:j`` or ``in:j``."""
@@ -235,16 +236,23 @@ def _goal(step: Step, stage: _Stage, hand: int, holding: list[int | None], side:
         return chest, zero, (0.0 if held is None else 1.0)
     if step.label in ("reaching", "opening", "closing") and step.obj is not None and \
             step.to is None:
-        goal = stage.grasp(step.obj, side)
-        if step.label in ("opening", "closing"):
-            # The door swings about its hinge: the handle comes out towards the person.
-            toward = stage.toward_person(stage.pos[step.obj])
-            lateral = np.array([-toward[1], toward[0], 0.0]) * side
-            swing = toward * 0.22 - lateral * 0.16
-            goal = goal + swing if step.label == "opening" else goal
-            bulge = np.sin(np.pi * x)[:, None] * (toward * 0.06)
-            return goal, bulge, 1.0
-        return goal, zero, 1.0
+        obj = step.obj
+        goal = stage.grasp(obj, side)
+        if stage.sizes[obj, 0] <= 0.3:
+            return goal, zero, 1.0
+        # A door swings about its hinge: the handle comes out towards the person. Opening and
+        # closing move it along the arc; a reach goes to where the handle is now.
+        toward = stage.toward_person(stage.pos[obj])
+        lateral = np.array([-toward[1], toward[0], 0.0]) * side
+        swing = toward * 0.22 - lateral * 0.16
+        was_open = obj in stage.open_doors
+        if step.label == "opening":
+            stage.open_doors.add(obj)
+        elif step.label == "closing":
+            stage.open_doors.discard(obj)
+        goal = goal + swing if obj in stage.open_doors else goal
+        bulge = np.sin(np.pi * x)[:, None] * (toward * 0.06)
+        return goal, (bulge if was_open != (obj in stage.open_doors) else zero), 1.0
     if step.label == "eating":
         bowl = chest if step.target is None else \
             stage.grasp(step.target, side) + np.array([0.0, 0.0, 0.05])
