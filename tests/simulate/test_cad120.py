@@ -220,3 +220,14 @@ def test_cad120_params_are_checked(tmp_path: Path) -> None:
         SimulationParams(out=tmp_path, format="cad120", videos_per_activity=0)
     with pytest.raises(SimulationParamsError, match="format"):
         SimulationParams(out=tmp_path, format="cad120", layout="deployment")
+
+
+def test_awh_simulate_takes_the_format(tmp_path: Path) -> None:
+    from tests.conftest import invoke_awh
+
+    # The command line hands --format cad120 and --videos-per-activity over to the checks.
+    with pytest.raises(SimulationParamsError, match="a CAD-120 set is no robot recording"):
+        invoke_awh("simulate", "--out", str(tmp_path / "cad"), "--format", "cad120",
+                   "--videos-per-activity", "1", "--layout", "deployment",
+                   warehouse=tmp_path / "wh")
+    assert not (tmp_path / "cad").exists()
