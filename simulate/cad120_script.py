@@ -104,7 +104,7 @@ def _pauses(rng: np.random.Generator, steps: list[Step]) -> list[Step]:
         out.append(step)
         ends_holding = step.label in ("reaching", "moving", "opening", "pouring", "drinking",
                                       "scrubbing")
-        if not ends_holding and i + 1 < len(steps) and rng.random() < 0.15:
+        if not ends_holding and i + 1 < len(steps) and rng.random() < 0.3:
             out.append(Step("null"))
     return [*out, Step("null")]
 
@@ -118,19 +118,21 @@ def _arranging(rng: np.random.Generator) -> Script:
 
 
 def _cleaning(rng: np.random.Generator) -> Script:
+    scrubs = int(rng.integers(1, 4))  # people scrub once or go over it again
     steps = [Step("reaching", 0), Step("opening", 0), Step("reaching", 1),
              Step("moving", 1, to="in:0"),
-             Step("scrubbing", 1, to="in:0", target=0),
+             *[Step("scrubbing", 1, to="in:0", target=0)] * scrubs,
              Step("moving", 1, to="lift"), Step("placing", 1, to="slot:3"),
              Step("reaching", 0), Step("closing", 0)]
     if rng.random() < 0.5:  # some wipe the table as well
-        steps[5:5] = [Step("moving", 1, to="slot:4"), Step("scrubbing", 1, to="slot:4")]
+        at = 4 + scrubs
+        steps[at:at] = [Step("moving", 1, to="slot:4"), Step("scrubbing", 1, to="slot:4")]
     return Script("cleaning_objects", ("microwave", "cloth"), ("slot:5", "slot:1"),
                   tuple(steps))
 
 
 def _meal(rng: np.random.Generator) -> Script:
-    bites = [Step("eating", None, target=0) for _ in range(int(rng.integers(1, 3)))]
+    bites = [Step("eating", None, target=0) for _ in range(int(rng.integers(1, 5)))]
     drink = [Step("reaching", 1), Step("moving", 1, to="mouth"), Step("drinking", 1,
                                                                       to="mouth"),
              Step("moving", 1, to="lift"), Step("placing", 1, to="slot:2")]

@@ -48,7 +48,7 @@ def draw_subjects(seed: int) -> list[Subject]:
     out = []
     for i, name in enumerate(SUBJECTS):
         out.append(Subject(name=name, height=float(np.clip(rng.normal(1.72, 0.08), 1.55, 1.92)),
-                           right_handed=i != left, speed=float(rng.uniform(0.8, 1.25)),
+                           right_handed=i != left, speed=float(rng.uniform(0.65, 1.5)),
                            stand_x=float(rng.uniform(-0.3, 0.3)),
                            noise=float(rng.uniform(0.12, 0.3))))
     return out
