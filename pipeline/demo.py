@@ -18,6 +18,7 @@ from pathlib import Path
 import click
 
 from pipeline.cli import main as awh
+from simulate.cad120_set import RECORDING_DAYS
 
 START = dt.date(2026, 12, 7)
 DAYS = 7
@@ -60,6 +61,22 @@ def _step(title: str, *args: str) -> None:
         sys.exit(status)
 
 
+def _cad120(folder: Path) -> None:
+    """The paper's first benchmark on a CAD-120-shaped set: ingest it as the real dataset would
+    be, encode it under the paper's CAD-120 settings, and run Table 1's CAD-120 row."""
+    data, w = folder / "data", ("--warehouse", str(folder / "warehouse"))
+    _step("Simulate a CAD-120-shaped dataset (4 subjects, the 10 activities once each, objects "
+          "that move)", "simulate", "--format", "cad120", "--out", str(data),
+          "--videos-per-activity", "1")
+    _step("A warehouse with the paper's CAD-120 settings", *w, "init", "--config", "cad120")
+    _step("Ingest the dataset's folders", *w, "ingest", str(data), "--quiet-period", "0")
+    # A video's id is its start time, so each simulated subject's videos fall on their day.
+    for day in sorted(RECORDING_DAYS.values()):
+        _step(f"Encode the videos of {day} against their moving objects", *w, "transform",
+              "--date", day.isoformat())
+    _step("Experiment 1 on CAD-120: the paper's Table 1, CAD-120 row", *w, "experiment", "exp1")
+
+
 def run_demo(demo_dir: Path) -> None:
     """Recreate ``demo_dir`` and run every stage that exists on it."""
     if demo_dir.exists():
@@ -90,6 +107,7 @@ def run_demo(demo_dir: Path) -> None:
     _step("Online VB under the paper's settings and the configured ones", *w, "experiment",
           "vbstudy", "--grid", "quick")
     _step("The experiments report", *w, "report", "experiments")
+    _cad120(demo_dir / "cad120")
     click.echo(f"\nQuery the warehouse yourself with: awh --warehouse {warehouse} sql 'SELECT ...'")
     click.echo(f"Reports (open in a browser): {warehouse / 'reports' / 'index.html'}")
 
