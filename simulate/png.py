@@ -3,7 +3,9 @@
 The simulated CAD-120 set writes two images per frame, tens of thousands of them; its images
 are flat regions and planes, which the PNG *Up* filter (each byte minus the one above) turns
 into long runs of zeros that zlib at a low level compresses fast and small. A general encoder
-tries filters per row and spends most of its time there. Output is a standard PNG
+tries filters per row and spends most of its time there: on a 640x480 depth frame OpenCV's
+``imencode`` took 2.3 ms at any compression level and strategy, this 0.54 ms for the same size,
+the difference between 3 minutes and 45 s of a default set's 83,000 images. Output is a standard PNG
 (ISO/IEC 15948): IHDR, PLTE for palette images, one IDAT, IEND; the same array gives the same
 bytes.
 """
