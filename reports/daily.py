@@ -54,13 +54,13 @@ def _nights(warehouse: Warehouse) -> list[dt.date]:
 
 def _overview(db: CatalogReader, d: dt.date) -> tuple[str, dict[str, Any]]:
     obs = rows(db, f"SELECT status, count(*) AS n, coalesce(sum(n_frames), 0) AS frames "
-                   f"FROM observations WHERE date = {lit(d)} GROUP BY status "
+                   f"FROM night.observations WHERE date = {lit(d)} GROUP BY status "
                    "ORDER BY status")
-    docs = rows(db, f"SELECT segmentation, count(*) AS n FROM documents "
+    docs = rows(db, f"SELECT segmentation, count(*) AS n FROM night.documents "
                     f"WHERE date = {lit(d)} GROUP BY segmentation ORDER BY segmentation")
     sources = rows(db, f"SELECT count(*) AS n, coalesce(sum(size), 0) AS bytes "
-                       f"FROM raw_files WHERE date = {lit(d)}")[0]
-    model = rows(db, f"SELECT topics, vocabulary_size, n_documents FROM model_runs "
+                       f"FROM night.raw_files WHERE date = {lit(d)}")[0]
+    model = rows(db, f"SELECT topics, vocabulary_size, n_documents FROM night.model_runs "
                      f"WHERE date = {lit(d)} AND run_id = {lit('vb:' + d.isoformat())} "
                      "ORDER BY run_id")
     by_status = {r["status"]: r for r in obs}
@@ -194,6 +194,10 @@ def _objects(db: CatalogReader, d: dt.date, source: str) -> list[dict[str, Any]]
     return []
 
 
+# The tables the night's own queries read as ``night.<table>`` (reports.context.CatalogReader).
+NIGHT_TABLES = ("observations", "documents", "raw_files", "model_runs", "dead_letters")
+
+
 def _bins_sql(d: dt.date, joints: tuple[str, ...]) -> str:
     names = ", ".join(lit(j) for j in joints)
     return f"""
@@ -214,7 +218,7 @@ def _map_section(db: CatalogReader, d: dt.date, settings: ReportSettings) -> str
     objects = _objects(db, d, settings.objects_source)
     stand = _bins(db, d, ("torso",))
     hands = _bins(db, d, HAND_JOINTS)
-    robot = rows(db, f"SELECT DISTINCT robot_x, robot_y FROM observations "
+    robot = rows(db, f"SELECT DISTINCT robot_x, robot_y FROM night.observations "
                      f"WHERE date = {lit(d)} AND robot_x IS NOT NULL "
                      "ORDER BY robot_x, robot_y")
     if not objects and not len(stand[0]):
@@ -291,10 +295,10 @@ def _codewords(db: CatalogReader, d: dt.date) -> str:
 
 
 def _warnings(db: CatalogReader, d: dt.date) -> tuple[str, int]:
-    partial = rows(db, f"SELECT path, format, status, error FROM raw_files "
+    partial = rows(db, f"SELECT path, format, status, error FROM night.raw_files "
                        f"WHERE date = {lit(d)} AND status <> 'ok' ORDER BY path")
     dead = rows(db, f"""
-        SELECT file_id, topic, msgtype, error, count(*) AS n FROM dead_letters
+        SELECT file_id, topic, msgtype, error, count(*) AS n FROM night.dead_letters
         WHERE date = {lit(d)} GROUP BY ALL ORDER BY n DESC, 1, 2, 3, 4""")
     if dead:
         # A source's row may be in any earlier partition: only looked up when needed.
@@ -305,7 +309,7 @@ def _warnings(db: CatalogReader, d: dt.date) -> tuple[str, int]:
         dead = sorted(({**r, "path": paths.get(r["file_id"])} for r in dead),
                       key=lambda r: (-r["n"], r["path"] or "", r["topic"] or "",
                                      r["msgtype"] or "", r["error"] or ""))
-    failed = rows(db, f"SELECT obs_id, error FROM observations "
+    failed = rows(db, f"SELECT obs_id, error FROM night.observations "
                       f"WHERE date = {lit(d)} AND status <> 'ok' ORDER BY obs_id")
     parts, count = [], len(partial) + len(dead) + len(failed)
     parts.append("<h3>Sources not read in full</h3>")
@@ -337,13 +341,13 @@ def _inputs(db: CatalogReader, d: dt.date) -> list[tuple[str, str, str]]:
                    AS k
           FROM runs WHERE partition_date = {lit(d)} AND status = 'ok')
         WHERE k = 1 AND input_fingerprint IS NOT NULL ORDER BY stage""")
-    sources = rows(db, f"SELECT path, sha256, code_version FROM raw_files "
+    sources = rows(db, f"SELECT path, sha256, code_version FROM night.raw_files "
                        f"WHERE date = {lit(d)} ORDER BY path, sha256")
     found = [(f"stage {r['stage']} of {d}", r["input_fingerprint"], r["code_version"] or "")
              for r in stages]
     found += [(f"source {os.path.basename(r['path'] or '')}", f"sha256 {r['sha256'][:16]}",
                r["code_version"] or "") for r in sources]
-    model = rows(db, f"SELECT run_id, input_fingerprint, code_version FROM model_runs "
+    model = rows(db, f"SELECT run_id, input_fingerprint, code_version FROM night.model_runs "
                      f"WHERE date = {lit(d)} AND run_id = {lit('vb:' + d.isoformat())}")
     found += [(f"model run {r['run_id']}", r["input_fingerprint"] or "", r["code_version"] or "")
               for r in model]
@@ -362,7 +366,10 @@ def daily_report(warehouse: Warehouse, date: dt.date, settings: ReportSettings,
     nights = _nights(warehouse)
     if date not in nights:
         raise NoNightError(date, nights)
-    with CatalogReader(warehouse, allow_files=[texts.parent] if texts else ()) as db:
+    # The night's own queries read ``night.<table>``, its partitions alone; the SQL a report
+    # shows its reader names the catalog's views, which `awh sql` has.
+    with CatalogReader(warehouse, allow_files=[texts.parent] if texts else (),
+                       night=date, night_tables=NIGHT_TABLES) as db:
         overview, facts = _overview(db, date)
         activities_sql = _activities_sql(date, settings.time_zone)
         activities = rows(db, activities_sql)

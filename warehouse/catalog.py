@@ -10,6 +10,7 @@ deleted and rebuilt from the lake at any time.
 
 from __future__ import annotations
 
+import datetime as dt
 import json
 import logging
 import os
@@ -232,13 +233,22 @@ class CatalogReader:
     more than most of them. ``with CatalogReader(warehouse) as db: db.query(sql)`` checks the
     catalog once and keeps one connection; each query behaves as :func:`query` (which is one
     query through a reader of its own).
+
+    With ``night``, the database ``night`` holds a view of each of ``night_tables`` over that
+    date's partition alone (``night.observations``; empty where the partition is): a catalog
+    view lists every partition of its table before DuckDB keeps the date's, 20 to 30 ms a
+    query after a year of nights, against 4 ms for the one partition. (Making a view reads a
+    footer: only the tables asked for get one.)
     """
 
     def __init__(self, warehouse: Warehouse, time_zone: str = "UTC",
-                 allow_files: Sequence[Path] = ()) -> None:
+                 allow_files: Sequence[Path] = (), night: dt.date | None = None,
+                 night_tables: Sequence[str] = ()) -> None:
         self.warehouse = warehouse
         self.time_zone = time_zone
         self.allow_files = tuple(allow_files)
+        self.night = night
+        self.night_tables = tuple(night_tables)
         self._con: duckdb.DuckDBPyConnection | None = None
 
     def __enter__(self) -> CatalogReader:
@@ -286,6 +296,8 @@ class CatalogReader:
                 con.execute(f"ATTACH {_quote(str(path))} AS catalog (READ_ONLY)")
                 con.execute("USE catalog")
                 con.execute(f"SET TimeZone = {_quote(self.time_zone)}")
+                if self.night is not None:
+                    _night_views(con, self.warehouse, self.night, self.night_tables)
                 confine(con, [self.warehouse.lake_dir, self.warehouse.runs_dir,
                               *self.allow_files])
             except BaseException:
@@ -307,6 +319,29 @@ class CatalogReader:
             raise
         except duckdb.Error as err:
             raise QueryError(str(err)) from err
+
+
+def _night_views(con: duckdb.DuckDBPyConnection, warehouse: Warehouse, night: dt.date,
+                 tables: Sequence[str]) -> None:
+    """Database ``night``: each of ``tables`` over the partition of ``night`` alone, by a glob
+    of its folder (listed again by every query, as the catalog's views are)."""
+    con.execute("ATTACH ':memory:' AS night")
+    for name in tables:
+        spec = TABLES[name]
+        files = warehouse.partition_files(name, night)
+        if not files:
+            empty = spec.schema.empty_table().append_column(
+                PARTITION_COLUMN, pa.array([], pa.date32()))
+            con.register("_empty", empty)
+            con.execute(f'CREATE TABLE night.main."{name}" AS SELECT * FROM _empty')
+            con.unregister("_empty")
+            continue
+        by_name = ", union_by_name = true" if len(files) > 1 else ""
+        glob = warehouse.partition_dir(name, night) / "*.parquet"
+        con.execute(
+            f'CREATE VIEW night.main."{name}" AS SELECT * FROM read_parquet('
+            f"{_quote(str(glob))}, hive_partitioning = true, "
+            f"hive_types = {{'{PARTITION_COLUMN}': DATE}}{by_name})")
 
 
 def _vanished_from_lake(warehouse: Warehouse, message: str) -> bool:

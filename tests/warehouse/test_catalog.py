@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import datetime as dt
 import threading
 from collections.abc import Callable
 
 import pyarrow as pa
 import pytest
 
-from warehouse.catalog import QueryError, build_catalog, query
+from warehouse.catalog import CatalogReader, QueryError, build_catalog, query
 from warehouse.file_schemas import FileSchemas
 from warehouse.lake import Warehouse
 from warehouse.sandbox import QueryRefusedError
@@ -242,3 +243,26 @@ def test_readers_while_sources_are_superseded_never_fail(warehouse: Warehouse) -
                                   supersede_over_and_over)
     assert errors == []
     assert seen and seen <= {(n,), (2 * n,)}
+
+
+def test_a_readers_night_holds_that_dates_partitions_alone(warehouse: Warehouse) -> None:
+    """``night.<table>`` reads the night's partition and nothing else; a table without one
+    there is empty, with its columns; the catalog's views still see every date."""
+    def letters(file_id: str, n: int) -> pa.Table:
+        return pa.table({"file_id": [file_id] * n, "topic": ["/t"] * n,
+                         "log_time_ns": list(range(n)), "msgtype": ["m"] * n, "error": ["e"] * n})
+
+    warehouse.write_source("dead_letters", "2026-12-07", "a", letters("a", 3))
+    warehouse.write_source("dead_letters", "2026-12-07", "b", letters("b", 2))
+    warehouse.write_source("dead_letters", "2026-12-08", "c", letters("c", 5))
+    build_catalog(warehouse)
+    night = dt.date(2026, 12, 7)
+    with CatalogReader(warehouse, night=night, night_tables=("dead_letters", "observations")
+                       ) as db:
+        mine = db.query("SELECT file_id, count(*) AS n, min(date) AS d FROM night.dead_letters "
+                        "GROUP BY ALL ORDER BY file_id").to_pylist()
+        assert mine == [{"file_id": "a", "n": 3, "d": night}, {"file_id": "b", "n": 2, "d": night}]
+        none = db.query("SELECT count(*) AS n FROM night.observations")
+        assert none.column("n")[0].as_py() == 0
+        assert "obs_id" in db.query("SELECT * FROM night.observations").column_names
+        assert db.query("SELECT count(*) AS n FROM dead_letters").column("n")[0].as_py() == 10
