@@ -9,6 +9,7 @@ import sys
 from collections.abc import Iterator
 from pathlib import Path
 
+import pyarrow as pa
 import pytest
 
 from pipeline.config import Config
@@ -92,3 +93,10 @@ def invoke_awh(*args: str, warehouse: Path, check: bool = True):
     if check and result.exit_code != 0:
         raise AssertionError(f"awh {' '.join(args)} failed: {result.output}")
     return result
+
+
+def dead_letter_rows(file_id: str, n: int) -> pa.Table:
+    """``n`` rows of the ``dead_letters`` table for source ``file_id``: a small per-source table
+    for tests of the lake's per-source files."""
+    return pa.table({"file_id": [file_id] * n, "topic": ["/t"] * n,
+                     "log_time_ns": list(range(n)), "msgtype": ["m"] * n, "error": ["e"] * n})

@@ -15,6 +15,8 @@ from warehouse.lake import Warehouse
 from warehouse.sandbox import QueryRefusedError
 from warehouse.tables import TABLES
 
+from ..conftest import dead_letter_rows
+
 
 def _fill(warehouse: Warehouse) -> None:
     for day, n in (("2026-12-07", 3), ("2026-12-08", 5)):
@@ -229,8 +231,7 @@ def test_readers_while_sources_are_superseded_never_fail(warehouse: Warehouse) -
     n = 2_000
 
     def letters(file_id: str) -> pa.Table:
-        return pa.table({"file_id": [file_id] * n, "topic": ["/t"] * n,
-                         "log_time_ns": list(range(n)), "msgtype": ["m"] * n, "error": ["e"] * n})
+        return dead_letter_rows(file_id, n)
 
     def supersede_over_and_over() -> None:
         for k in range(1, 300):
@@ -248,10 +249,7 @@ def test_readers_while_sources_are_superseded_never_fail(warehouse: Warehouse) -
 def test_a_readers_night_holds_that_dates_partitions_alone(warehouse: Warehouse) -> None:
     """``night.<table>`` reads the night's partition and nothing else; a table without one
     there is empty, with its columns; the catalog's views still see every date."""
-    def letters(file_id: str, n: int) -> pa.Table:
-        return pa.table({"file_id": [file_id] * n, "topic": ["/t"] * n,
-                         "log_time_ns": list(range(n)), "msgtype": ["m"] * n, "error": ["e"] * n})
-
+    letters = dead_letter_rows
     warehouse.write_source("dead_letters", "2026-12-07", "a", letters("a", 3))
     warehouse.write_source("dead_letters", "2026-12-07", "b", letters("b", 2))
     warehouse.write_source("dead_letters", "2026-12-08", "c", letters("c", 5))

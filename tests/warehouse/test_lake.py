@@ -10,6 +10,8 @@ import pytest
 from warehouse.lake import BadPartitionError, SchemaMismatchError, Warehouse
 from warehouse.ledger import RunLedger
 
+from ..conftest import dead_letter_rows
+
 
 def _counts(n: int) -> pa.Table:
     return pa.table({"doc_id": ["d"] * n, "codeword_id": list(range(n)), "count": [2] * n})
@@ -49,10 +51,7 @@ def test_bad_partition_date(warehouse: Warehouse) -> None:
 
 
 def test_per_source_files_replace_and_remove(warehouse: Warehouse) -> None:
-    def letters(file_id: str, n: int) -> pa.Table:
-        return pa.table({"file_id": [file_id] * n, "topic": ["/t"] * n,
-                         "log_time_ns": list(range(n)), "msgtype": ["x"] * n, "error": ["e"] * n})
-
+    letters = dead_letter_rows
     warehouse.write_source("dead_letters", "2026-12-07", "aaa", letters("aaa", 2))
     warehouse.write_source("dead_letters", "2026-12-07", "bbb", letters("bbb", 3))
     warehouse.write_source("dead_letters", "2026-12-07", "aaa", letters("aaa", 1))
