@@ -61,12 +61,15 @@ def _quote(text: str) -> str:
 
 
 def _create_empty(con: duckdb.DuckDBPyConnection, name: str, schema: pa.Schema,
-                  partitioned: bool) -> None:
+                  partitioned: bool, database: str = "") -> None:
+    """An empty table ``name`` of ``schema`` (and the partition column), in ``database`` (the
+    current one when empty)."""
     empty = schema.empty_table()
     if partitioned:
         empty = empty.append_column(PARTITION_COLUMN, pa.array([], pa.date32()))
+    where = f"{database}.main." if database else ""
     con.register("_empty", empty)
-    con.execute(f'CREATE TABLE "{name}" AS SELECT * FROM _empty')
+    con.execute(f'CREATE TABLE {where}"{name}" AS SELECT * FROM _empty')
     con.unregister("_empty")
 
 
@@ -327,14 +330,9 @@ def _night_views(con: duckdb.DuckDBPyConnection, warehouse: Warehouse, night: dt
     of its folder (listed again by every query, as the catalog's views are)."""
     con.execute("ATTACH ':memory:' AS night")
     for name in tables:
-        spec = TABLES[name]
         files = warehouse.partition_files(name, night)
         if not files:
-            empty = spec.schema.empty_table().append_column(
-                PARTITION_COLUMN, pa.array([], pa.date32()))
-            con.register("_empty", empty)
-            con.execute(f'CREATE TABLE night.main."{name}" AS SELECT * FROM _empty')
-            con.unregister("_empty")
+            _create_empty(con, name, TABLES[name].schema, partitioned=True, database="night")
             continue
         by_name = ", union_by_name = true" if len(files) > 1 else ""
         glob = warehouse.partition_dir(name, night) / "*.parquet"
