@@ -393,11 +393,13 @@ def _register_command_groups() -> None:
     """Command groups that live in their own modules (their heavy imports stay lazy)."""
     from pipeline.cli_check import check
     from pipeline.cli_experiment import experiment
+    from pipeline.cli_export import export
     from pipeline.cli_objects import objects
     from pipeline.cli_report import report
 
     cli.add_command(check)
     cli.add_command(experiment)
+    cli.add_command(export)
     cli.add_command(objects)
     cli.add_command(report)
 
