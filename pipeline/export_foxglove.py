@@ -17,7 +17,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 import logging
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -65,6 +65,13 @@ class NoActivitiesError(ExportError):
         self.date = date
         super().__init__(f"the documents of {date} have no activities yet; run "
                          f"`awh nightly --date {date}` (its model stage) first")
+
+
+class ExportWriteError(ExportError):
+    def __init__(self, path: Path, err: OSError) -> None:
+        self.path = path
+        super().__init__(f"cannot write the export {str(path)!r}: {err.strerror or err}; "
+                         "nothing was written; choose another --out or free some space")
 
 
 class UnknownObservationError(ExportError):
@@ -138,12 +145,11 @@ def export_foxglove(warehouse: Warehouse, config: Config, request: FoxgloveReque
         spans = _activity_spans(db, date, {t.obs_id for t in tracks})
         start_ns = _source_start(db, observations, tracks)
     objects = _key_objects(warehouse, config, date)
-    messages = scene_messages(tracks, spans, objects, start_ns)
-    _write(request.out, messages)
+    first_ns, last_ns = _write(request.out, scene_messages(tracks, spans, objects, start_ns))
     frames = sum(len(t.log_time_ns) for t in tracks)
     counts = {s: sum(o.source == s for o in objects) for s in OBJECT_SOURCES}
     return FoxgloveSummary(request.out, layout_path(request.out), len(tracks), frames,
-                           len(spans), counts, messages[0][0], messages[-1][0])
+                           len(spans), counts, first_ns, last_ns)
 
 
 def _observations(db: CatalogReader, date: dt.date, uuids: Sequence[str]
@@ -241,25 +247,40 @@ def _key_objects(warehouse: Warehouse, config: Config, date: dt.date) -> list[Ke
     return marks
 
 
-def _write(out: Path, messages: list[TimedMessage]) -> None:
-    """The MCAP file (one channel a topic, each message at its log time) and its layout."""
-    import foxglove
-    from foxglove.channels import FrameTransformChannel, SceneUpdateChannel
+def _write(out: Path, messages: Iterator[TimedMessage]) -> tuple[int, int]:
+    """Write the MCAP file and its layout; return the first and last log times written (ns)."""
+    span: list[tuple[int, int]] = []
 
     def write(tmp: Path) -> None:
-        # A context of its own: channels of the SDK's global context would stay registered
-        # (and log into any other open writer) after the export.
-        context = foxglove.Context()
-        with foxglove.open_mcap(tmp, allow_overwrite=True, context=context):
-            channels = {}
-            for topic in sorted({topic for _, topic, _ in messages}):
-                kind = FrameTransformChannel if topic == TRANSFORM_TOPIC else SceneUpdateChannel
-                channels[topic] = kind(topic, context=context)
-            for time_ns, topic, message in messages:
-                channels[topic].log(message, log_time=time_ns)
+        span.append(_write_mcap(tmp, messages))
         # The layout is written before the MCAP file is renamed into place: a failure here
         # leaves no export behind.
         atomic_write_bytes(layout_path(out), (json.dumps(layout(), indent=1) + "\n").encode())
 
-    atomic_write_with(out, write)
-    log.info("wrote %s (%d messages)", out, len(messages))
+    try:
+        atomic_write_with(out, write)
+    except OSError as err:
+        raise ExportWriteError(out, err) from err
+    return span[0]
+
+
+def _write_mcap(path: Path, messages: Iterator[TimedMessage]) -> tuple[int, int]:
+    """An MCAP file of ``messages`` (a channel a topic, each message at its log time, in the
+    order given); return the first and last log times (ns)."""
+    import foxglove
+    from foxglove.channels import FrameTransformChannel, SceneUpdateChannel
+
+    # A context of its own: channels of the SDK's global context would stay registered (and
+    # log into any other open writer) after the export.
+    context = foxglove.Context()
+    channels = {}
+    times = []
+    with foxglove.open_mcap(path, allow_overwrite=True, context=context):
+        for time_ns, topic, message in messages:
+            if topic not in channels:
+                kind = FrameTransformChannel if topic == TRANSFORM_TOPIC else SceneUpdateChannel
+                channels[topic] = kind(topic, context=context)
+            channels[topic].log(message, log_time=time_ns)
+            times.append(time_ns)
+    log.info("wrote %d messages on %d topics to %s", len(times), len(channels), path)
+    return times[0], times[-1]

@@ -24,7 +24,9 @@ What is drawn:
 
 from __future__ import annotations
 
+import heapq
 import json
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -202,11 +204,21 @@ def activity_text(topic_name: str, proportion: float) -> str:
     return f"{topic_name} ({proportion:.0%})"
 
 
+def frame_order(log_time_ns: NDArray[np.int64]) -> NDArray[np.int64]:
+    """The frames of a track in log-time order (stable). A track's frames are in stamp order,
+    and a log time can come out of step with its stamp. Shape (F,) in, shape (F,) out."""
+    return np.argsort(log_time_ns, kind="stable")
+
+
 def frame_lifetimes(log_time_ns: NDArray[np.int64]) -> NDArray[np.int64]:
-    """How long each frame stays shown: until the next frame of the track, and
-    ``LAST_FRAME_LIFETIME_NS`` for the last. Shape (F,) in, shape (F,) out, nanoseconds."""
-    lifetimes = np.full(len(log_time_ns), LAST_FRAME_LIFETIME_NS, np.int64)
-    lifetimes[:-1] = np.diff(log_time_ns)
+    """How long each frame stays shown, nanoseconds: until the track's next frame in log
+    time, and ``LAST_FRAME_LIFETIME_NS`` for the last; at least 1 ns, since a lifetime of 0
+    means "forever" to Foxglove. Shape (F,) in, shape (F,) out, in the frames' own order."""
+    order = frame_order(log_time_ns)
+    following = np.full(len(order), LAST_FRAME_LIFETIME_NS, np.int64)
+    following[:-1] = np.diff(log_time_ns[order])
+    lifetimes = np.empty(len(order), np.int64)
+    lifetimes[order] = np.maximum(following, 1)
     return lifetimes
 
 
@@ -264,44 +276,44 @@ def map_root_transform(time_ns: int) -> FrameTransform:
 
 
 def track_messages(track: Track, spans: list[ActivitySpan], color: tuple[float, float, float]
-                   ) -> list[TimedMessage]:
-    """The people and activity messages of one observation, one of each per frame (the
-    activity message only at frames some span covers), in time order."""
+                   ) -> Iterator[TimedMessage]:
+    """The people and activity messages of one observation, in log-time order: one of each
+    per frame, the activity message only at the frames some span covers."""
     lifetimes = frame_lifetimes(track.log_time_ns)
     covering: dict[int, list[ActivitySpan]] = {}
     for span in spans:
         for frame in span.frames.tolist():
             covering.setdefault(frame, []).append(span)
-    out: list[TimedMessage] = []
-    for frame, time_ns in enumerate(track.log_time_ns.tolist()):
-        entity = skeleton_entity(track, frame, int(lifetimes[frame]), color)
-        out.append((time_ns, PEOPLE_TOPIC, SceneUpdate(entities=[entity])))
+    for frame in frame_order(track.log_time_ns).tolist():
+        time_ns = int(track.log_time_ns[frame])
+        lifetime = int(lifetimes[frame])
+        entity = skeleton_entity(track, frame, lifetime, color)
+        yield time_ns, PEOPLE_TOPIC, SceneUpdate(entities=[entity])
         anchor = text_anchor(track.xyz[frame])
         if anchor is None or frame not in covering:
             continue
-        texts = [activity_entity(s, frame, anchor, time_ns, int(lifetimes[frame]))
-                 for s in covering[frame]]
-        out.append((time_ns, ACTIVITIES_TOPIC, SceneUpdate(entities=texts)))
-    return out
+        texts = [activity_entity(s, frame, anchor, time_ns, lifetime) for s in covering[frame]]
+        yield time_ns, ACTIVITIES_TOPIC, SceneUpdate(entities=texts)
 
 
 def scene_messages(tracks: list[Track], spans: list[ActivitySpan],
-                   objects: list[KeyObjectMark], start_ns: int) -> list[TimedMessage]:
-    """Every message of the export, sorted by log time (stable: a frame's figure before its
-    text). The map's transform and the key objects are logged once, at ``start_ns`` (the start
-    of the source logs), so they are there wherever playback starts."""
+                   objects: list[KeyObjectMark], start_ns: int) -> Iterator[TimedMessage]:
+    """Every message of the export, in log-time order, built as they are written (a night's
+    messages need not all be held at once). The map's transform and the key objects come
+    first, once, at ``start_ns`` (the start of the source logs), so they are there wherever
+    playback starts; at equal times a frame's figure comes before its text."""
     by_obs: dict[str, list[ActivitySpan]] = {}
     for span in spans:
         by_obs.setdefault(span.obs_id, []).append(span)
-    out: list[TimedMessage] = [(start_ns, TRANSFORM_TOPIC, map_root_transform(start_ns))]
+    static: list[TimedMessage] = [(start_ns, TRANSFORM_TOPIC, map_root_transform(start_ns))]
     if objects:
         scene = SceneUpdate(entities=[key_object_entity(m, start_ns) for m in objects])
-        out.append((start_ns, KEY_OBJECTS_TOPIC, scene))
-    for k, track in enumerate(tracks):
-        out += track_messages(track, by_obs.get(track.obs_id, []),
-                              PERSON_COLORS[k % len(PERSON_COLORS)])
-    out.sort(key=lambda m: m[0])
-    return out
+        static.append((start_ns, KEY_OBJECTS_TOPIC, scene))
+    people = [track_messages(track, by_obs.get(track.obs_id, []),
+                             PERSON_COLORS[k % len(PERSON_COLORS)])
+              for k, track in enumerate(tracks)]
+    # heapq.merge takes equal times from the earlier iterables first.
+    return heapq.merge(static, *people, key=lambda message: message[0])
 
 
 def layout(panel_id: str = "3D!awh") -> dict[str, Any]:

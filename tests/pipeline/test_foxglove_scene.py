@@ -71,6 +71,18 @@ def test_a_frame_lives_until_the_next() -> None:
     np.testing.assert_array_equal(frame_lifetimes(times), [30, 60, LAST_FRAME_LIFETIME_NS])
 
 
+def test_frames_logged_out_of_stamp_order_play_in_log_time_order() -> None:
+    times = np.array([100, 300, 200, 300], np.int64)
+    # Each frame until the next in log time; never 0, which Foxglove reads as "forever".
+    np.testing.assert_array_equal(frame_lifetimes(times),
+                                  [100, 1, 100, LAST_FRAME_LIFETIME_NS])
+    tracks = [Track("a", "ua", times, np.stack([_skeleton()] * 4)),
+              Track("b", "ub", np.array([150, 250], np.int64), np.stack([_skeleton()] * 2))]
+    messages = list(scene_messages(tracks, [], [], start_ns=100))
+    assert [t for t, _, _ in messages] == [100, 100, 150, 200, 250, 300, 300]
+    assert messages[0][1] == TRANSFORM_TOPIC
+
+
 def test_manual_and_learned_objects_differ_in_colour() -> None:
     manual = KeyObjectMark("manual:sink", "sink", "manual", (1.0, 2.0, 0.9), (0.5, 0.4, 0.0))
     learned = KeyObjectMark("learned:1", "object_1", "learned", (3.0, 1.0, 1.0), (0.3, 0.3, 0.3))
@@ -92,7 +104,7 @@ def test_scene_messages_in_time_order_with_texts_over_the_span_only() -> None:
     track = Track("obs-a", "uuid-a", np.array([100, 200, 300, 400], np.int64), xyz)
     span = ActivitySpan("obs-a/clip/1", "obs-a", "clip", np.array([1, 2]), 3, "at sink", 0.25)
     mark = KeyObjectMark("manual:sink", "sink", "manual", (0.0, 0.0, 0.0), (0.1, 0.1, 0.1))
-    messages = scene_messages([track], [span], [mark], start_ns=50)
+    messages = list(scene_messages([track], [span], [mark], start_ns=50))
     times = [t for t, _, _ in messages]
     assert times == sorted(times)
     topics = [topic for _, topic, _ in messages]

@@ -18,7 +18,12 @@ from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from mcap.reader import make_reader
 
 from pipeline.config import load_config
-from pipeline.export_foxglove import FoxgloveRequest, export_foxglove, layout_path
+from pipeline.export_foxglove import (
+    ExportWriteError,
+    FoxgloveRequest,
+    export_foxglove,
+    layout_path,
+)
 from pipeline.foxglove_scene import (
     ACTIVITIES_TOPIC,
     BONE_JOINTS,
@@ -240,6 +245,17 @@ def test_a_failed_write_leaves_no_file(two_nights, tmp_path, monkeypatch) -> Non
 
     monkeypatch.setattr(module, "layout", broken)
     config = load_config(two_nights.config_path)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(ExportWriteError, match="disk full; nothing was written"):
         export_foxglove(two_nights, config, FoxgloveRequest(NIGHT, tmp_path / "night.mcap"))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unwritable_out_is_one_line(two_nights, tmp_path) -> None:
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("")
+    result = awh("export", "foxglove", "--date", NIGHT.isoformat(), "--out",
+                 str(blocker / "night.mcap"), warehouse=two_nights.root, check=False)
+    assert result.returncode == 1
+    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
+    assert "cannot write the export" in result.stderr and "choose another --out" in result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["not-a-folder"]
