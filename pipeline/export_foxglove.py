@@ -67,6 +67,13 @@ class NoActivitiesError(ExportError):
                          f"`awh nightly --date {date}` (its model stage) first")
 
 
+class NoPosesError(ExportError):
+    def __init__(self, date: dt.date) -> None:
+        self.date = date
+        super().__init__(f"no observation of {date} has poses; run "
+                         f"`awh nightly --date {date}` again")
+
+
 class ExportWriteError(ExportError):
     def __init__(self, path: Path, err: OSError) -> None:
         self.path = path
@@ -140,11 +147,10 @@ def export_foxglove(warehouse: Warehouse, config: Config, request: FoxgloveReque
         observations = _observations(db, date, request.uuids)
         tracks = _tracks(db, observations)
         if not tracks:
-            raise ExportError(f"no observation of {date} has poses; run "
-                              f"`awh nightly --date {date}` again")
+            raise NoPosesError(date)
         spans = _activity_spans(db, date, {t.obs_id for t in tracks})
         start_ns = _source_start(db, observations, tracks)
-    objects = _key_objects(warehouse, config, date)
+    objects = key_object_marks(warehouse, date)
     first_ns, last_ns = _write(request.out, scene_messages(tracks, spans, objects, start_ns))
     frames = sum(len(t.log_time_ns) for t in tracks)
     counts = {s: sum(o.source == s for o in objects) for s in OBJECT_SOURCES}
@@ -225,16 +231,16 @@ def _source_start(db: CatalogReader, observations: list[dict[str, object]],
     come from (so the map shows from the start of the robot's recording), else the first frame.
     ``raw_files`` is read whole: a source's row is in the partition of the date it started.
     """
-    first_frame = min(int(t.log_time_ns[0]) for t in tracks)
+    first_frame = min(int(t.log_time_ns.min()) for t in tracks)
     listed = ", ".join(lit(f) for f in sorted({str(o["file_id"]) for o in observations}))
     start = rows(db, f"SELECT min(first_time_ns) AS t FROM raw_files "
                      f"WHERE file_id IN ({listed})")[0]["t"]
     return int(start) if start is not None and start <= first_frame else first_frame
 
 
-def _key_objects(warehouse: Warehouse, config: Config, date: dt.date) -> list[KeyObjectMark]:
-    """The manual and the learned key objects the encoder would use on ``date`` (either may
-    be missing: the export then draws the other)."""
+def key_object_marks(warehouse: Warehouse, date: dt.date) -> list[KeyObjectMark]:
+    """The manual and the learned key objects the encoder would use on ``date``, manual first
+    (either set may be missing: the export then draws the other, or none)."""
     marks = []
     for source in OBJECT_SOURCES:
         try:

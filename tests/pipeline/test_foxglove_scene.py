@@ -1,14 +1,19 @@
 """The Foxglove scene built from arrays (pipeline.foxglove_scene), decoded with Foxglove's own
-protobuf classes: no warehouse needed."""
+protobuf classes, and the key objects an export draws. The whole export, read back from a
+night's warehouse, is tested in tests/reports/test_foxglove_export.py."""
 
 from __future__ import annotations
 
+import datetime as dt
+
 import numpy as np
+import pyarrow as pa
 import pytest
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
+from pipeline.export_foxglove import key_object_marks
 from pipeline.foxglove_scene import (
     ACTIVITIES_TOPIC,
     BONES,
@@ -27,7 +32,7 @@ from pipeline.foxglove_scene import (
     scene_messages,
     text_anchor,
 )
-from warehouse.tables import JOINT_NAMES
+from warehouse.tables import JOINT_NAMES, TABLES
 
 
 def _skeleton(offset: float = 0.0) -> np.ndarray:
@@ -123,3 +128,20 @@ def test_scene_messages_in_time_order_with_texts_over_the_span_only() -> None:
     (line,) = people[0].entities[0].lines
     assert line.type == LinePrimitive.LINE_LIST and len(line.points) == 28
     assert people[-1].entities[0].lifetime.nanos == LAST_FRAME_LIFETIME_NS
+
+
+def test_the_export_draws_the_manual_and_the_learned_set_of_the_date(warehouse) -> None:
+    def objects(day: str, rows: list[tuple[str, str, float]]) -> None:
+        table = pa.Table.from_pylist(
+            [{"object_id": f"{source}:{name}", "name": name, "x": x, "y": 0.0, "z": 1.0,
+              "extent_x": 0.2, "extent_y": 0.2, "extent_z": 0.2, "source": source,
+              "support": 0} for source, name, x in rows], schema=TABLES["key_objects"].schema)
+        warehouse.write_partition("key_objects", day, table)
+
+    objects("2026-12-01", [("manual", "sink", 1.0), ("learned", "object_1", 2.0)])
+    objects("2026-12-03", [("learned", "object_1", 2.5), ("candidate", "object_2", 3.0)])
+    objects("2026-12-09", [("learned", "object_1", 9.0)])
+    marks = key_object_marks(warehouse, dt.date(2026, 12, 5))
+    assert [(m.source, m.name, m.xyz[0]) for m in marks] == [("manual", "sink", 1.0),
+                                                             ("learned", "object_1", 2.5)]
+    assert key_object_marks(warehouse, dt.date(2026, 11, 1))[0].source == "manual"
