@@ -155,6 +155,7 @@ def timestamp(ns: int) -> Timestamp:
 
 
 def duration(ns: int) -> Duration:
+    """An int64 nanosecond span as a Foxglove duration."""
     sec, nsec = divmod(int(ns), 1_000_000_000)
     return Duration(sec=sec, nsec=nsec)
 
