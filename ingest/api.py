@@ -3,6 +3,8 @@
 Messages are read first and grouped by connection; each connection's role and decoder are then
 chosen once. Skeletons take the fast path of :mod:`ingest.skeleton_decoder`, with the generic
 decoder for the messages it cannot place and ``dead_letters`` for those neither can decode.
+People from other trackers (openni_tracker's tf frames, the Azure Kinect driver's markers, a
+configured mapping) are read by :mod:`ingest.tracker_topics` into the same rows.
 Every table comes back with a ``date`` column (the local date of the row's log time in the
 configured time zone) that the caller partitions by.
 """
@@ -16,16 +18,20 @@ import numpy as np
 import pyarrow as pa
 
 from ingest import convert
+from ingest.azure import MARKER_ARRAY
 from ingest.decode import Decoders, NoDefinitionError
 from ingest.errors import DamagedSourceError, NotALogError
 from ingest.mcap_reader import McapReader
 from ingest.reader import Connection, LogReader, MessageBatch, Payloads
+from ingest.recordings import recording_key
 from ingest.results import IngestOptions, SourceResult, TopicCount, finish, repeated_text
 from ingest.roles import SKELETON_TYPES, Role, role_of
 from ingest.skeleton_decoder import decode_skeletons
 from ingest.sources import Source, SourceFormat, file_id_of
 from ingest.state_decoder import TYPES_BY_ROLE as STATE_TYPES
 from ingest.state_decoder import StateColumns, decode_state
+from ingest.tracker_mapping import TrackerMapping, mappings_of
+from ingest.tracker_topics import read_mapped, read_markers, take_openni
 
 ROLE_TABLE = {
     Role.SKELETON: "skeleton_joints",
@@ -95,11 +101,22 @@ def read_source(source: Source, options: IngestOptions, sha256: str | None = Non
     rows: dict[str, list] = defaultdict(list)
     letters: list[dict] = []
     decoders = Decoders()
+    recording = recording_key(source.path, source.path.is_dir())
+    mappings = mappings_of(options.trackers)
     for connection, batches in grouped.items():
         times = np.concatenate([b.log_times for b in batches])
         _decode_connection(result, connection, times, Payloads.of_batches(batches), decoders,
-                           options, rows, letters)
+                           options, rows, letters, _Trackers(recording, mappings))
+    take_openni(rows, recording, options, result.topics)
     return finish(result, rows, letters, options)
+
+
+class _Trackers:
+    """What reading the other trackers' topics needs: the recording and the mappings."""
+
+    def __init__(self, recording: str, mappings: dict[str, TrackerMapping]) -> None:
+        self.recording = recording
+        self.mappings = mappings
 
 
 def _count(result: SourceResult, connection: Connection, role: Role | None) -> TopicCount:
@@ -112,10 +129,12 @@ def _count(result: SourceResult, connection: Connection, role: Role | None) -> T
 
 def _decode_connection(result: SourceResult, connection: Connection, times: np.ndarray,
                        payloads: Payloads, decoders: Decoders, options: IngestOptions,
-                       rows: dict[str, list], letters: list[dict]) -> None:
+                       rows: dict[str, list], letters: list[dict], trackers: _Trackers) -> None:
     """Decode one connection's messages (log ``times``, int64 ns, shape (n,)) into ``rows``
     (per table) and ``letters`` (dead letters)."""
-    role = role_of(connection.topic, connection.msgtype, options.topic_roles)
+    mapping = trackers.mappings.get(connection.topic)
+    role = Role.SKELETON if mapping is not None else role_of(
+        connection.topic, connection.msgtype, options.topic_roles)
     counts = _count(result, connection, role)
     counts.messages += len(times)
     if len(times):
@@ -133,6 +152,19 @@ def _decode_connection(result: SourceResult, connection: Connection, times: np.n
                         "log_time_ns": int(times[i]), "msgtype": connection.msgtype,
                         "error": error} for i in index)
 
+    if mapping is not None or (role is Role.SKELETON and connection.msgtype == MARKER_ARRAY):
+        decoder, missing = None, ""
+        try:
+            decoder = decoders.for_connection(connection)
+        except NoDefinitionError as err:
+            missing = str(err)
+        if mapping is not None:
+            read_mapped(mapping, result.file_id, trackers.recording, connection, times,
+                        payloads, decoder, options, counts, rows, dead, no_decoder=missing)
+        else:
+            read_markers(result.file_id, trackers.recording, connection, times, payloads,
+                         decoder, options, counts, rows, dead, no_decoder=missing)
+        return
     pending = list(range(len(times)))
     serialised = connection.encoding in ("cdr", "ros1")
     ros1 = connection.encoding == "ros1"

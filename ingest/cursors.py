@@ -111,7 +111,9 @@ class Cursors:
         """A sequence length (uint32) per message, as int64; implausible ones are flagged: past
         :data:`MAX_SEQUENCE`, or more elements of at least ``min_size`` bytes than the bytes
         left hold (a corrupt count must not drive a decoder's loop over the elements)."""
-        n = self.scalar("<u4", live).astype(np.int64)
+        live = self._live(live)
+        # Where a cursor is not live the gather read some other bytes: no length there.
+        n = np.where(live, self.scalar("<u4", live).astype(np.int64), 0)
         self.ok &= (n <= MAX_SEQUENCE) & (n * min_size <= self.end - self.cursor)
         return np.where(self.ok, n, 0)
 
@@ -140,6 +142,18 @@ class Cursors:
         n = np.where(self.ok, n, 0)
         self.cursor = self.cursor + 8 * n
         return at, n
+
+    def skip_sequence(self, element_size: int, alignment: int,
+                      live: np.ndarray | None = None) -> np.ndarray:
+        """Step over a sequence of fixed-size elements (``element_size`` bytes each, aligned
+        to ``alignment`` in CDR); returns its length per message."""
+        n = self.count(live, min_size=element_size)
+        self._take(0, alignment, self._live(live) & (n > 0))
+        size = element_size * n
+        self.ok &= self.cursor + size <= self.end
+        n = np.where(self.ok, n, 0)
+        self.cursor = self.cursor + element_size * n
+        return n
 
     def finished(self) -> None:
         """Flag messages with bytes left over after their last field (beyond CDR padding)."""

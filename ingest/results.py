@@ -25,10 +25,28 @@ from warehouse.tables import TABLES
 
 @dataclass(frozen=True)
 class IngestOptions:
-    """How sources are read: the topic-role overrides and the partitioning time zone."""
+    """How sources are read.
+
+    Attributes
+    ----------
+    topic_roles : dict of str to str
+        Topic -> role overrides.
+    time_zone : str
+        The partitioning time zone.
+    tracker_gap_s : float
+        openni_tracker, Azure Kinect and mapped trackers: a person number unseen for longer
+        starts a new track (:mod:`ingest.people`), seconds.
+    azure_joints : dict of str to str
+        Our joint -> Azure Kinect body-tracking joint, over the defaults (:mod:`ingest.k4abt`).
+    trackers : dict of str to dict of str to str
+        ``[ingest.trackers.<name>]`` mappings (:mod:`ingest.tracker_mapping`).
+    """
 
     topic_roles: dict[str, str] = field(default_factory=dict)
     time_zone: str = "UTC"
+    tracker_gap_s: float = 2.0
+    azure_joints: dict[str, str] = field(default_factory=dict)
+    trackers: dict[str, dict[str, str]] = field(default_factory=dict)
 
 
 @dataclass

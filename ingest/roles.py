@@ -30,6 +30,9 @@ _ROLE_BY_TYPE = {
     "sensor_msgs/msg/PointCloud2": Role.POINT_CLOUD,
     "sensor_msgs/msg/CompressedImage": Role.IMAGE,
     "sensor_msgs/msg/Image": Role.IMAGE,
+    # The Azure Kinect driver's body markers; other MarkerArray topics are told apart by
+    # content and only counted (ingest.azure).
+    "visualization_msgs/msg/MarkerArray": Role.SKELETON,
 }
 
 

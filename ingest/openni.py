@@ -1,0 +1,108 @@
+"""People from openni_tracker: the tf frames ``<joint>_<user>`` it broadcasts on /tf.
+
+openni_tracker (ROS 1 ``openni_tracker``, and its ROS 2 port) publishes no skeleton message.
+For every tracked user N it broadcasts, on each pass of its 30 Hz loop, one transform per
+joint: child frame ``head_N``, ``neck_N``, ``torso_N``, ``left_shoulder_N``,
+``left_elbow_N``, ``left_hand_N``, ``right_shoulder_N``, ``right_elbow_N``, ``right_hand_N``,
+``left_hip_N``, ``left_knee_N``, ``left_foot_N``, ``right_hip_N``, ``right_knee_N``,
+``right_foot_N`` (our 15 joints, by the same names), parent frame the tracker's
+``camera_frame_id`` parameter (default ``openni_depth_frame``). The translation is the
+joint's position in metres in that frame, which is x forward, y left, z up (the tracker turns
+NITE's millimetres, x right/y up/z forward, into ``(z, -x, y) / 1000``); the rotation is the
+joint's orientation. Left and right are the person's own: the tracker swaps NITE's mirror-image
+sides. The default user is broadcast a second time without the ``_N`` suffix; those frames are
+skipped here (they repeat one of the numbered users). No confidence is published (the tracker
+sends every joint of a user NITE tracks, whatever NITE's per-joint confidence), so a joint
+read here has confidence 1.
+
+Detection is by content: any non-static transform whose child frame matches the pattern
+above is a joint, wherever the tf messages are logged (MCAP, bags; ROS 1 or 2) and whichever
+decoder read them. Those rows leave the ``tf`` table (they are people, not the robot) and
+become ``skeleton_joints`` rows: ``frame_id`` the parent frame, ``user_id`` N, ``joint`` the
+name, x/y/z the translation. The transforms of one user within
+:data:`FRAME_WINDOW_NS` of each other make one frame (stamped by its first); frames become
+tracks and uuids as :mod:`ingest.people` says.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
+from ingest.people import frames_of_rows, track_uuids
+from warehouse.tables import JOINT_NAMES, TABLES
+
+SOURCE = "openni"
+#: ``<joint>_<user>``: the child frames openni_tracker broadcasts.
+FRAME_PATTERN = rf"^(?P<joint>{'|'.join(JOINT_NAMES)})_(?P<user>[0-9]+)$"
+#: Transforms of one user this close in time are one pass of the tracker's loop (its passes
+#: are 33 ms apart at 30 Hz; one pass's joints microseconds apart), nanoseconds.
+FRAME_WINDOW_NS = 10_000_000
+
+
+def is_joint_frame(child: pa.Array | pa.ChunkedArray, is_static: pa.Array | pa.ChunkedArray
+                   ) -> np.ndarray:
+    """Which tf rows are openni_tracker joints (bool, shape (n,))."""
+    matches = pc.match_substring_regex(child, FRAME_PATTERN)
+    joint = pc.and_(pc.fill_null(matches, False), pc.invert(pc.fill_null(is_static, False)))
+    return joint.to_numpy(zero_copy_only=False)
+
+
+def split_tf(tf: pa.Table, recording: str, gap_ns: int) -> tuple[pa.Table, pa.Table | None]:
+    """Take openni_tracker's joint frames out of a source's ``tf`` rows.
+
+    Parameters
+    ----------
+    tf : pyarrow.Table
+        The source's ``tf`` rows (the ``tf`` schema, without ``date``).
+    recording : str
+        The recording the source belongs to (the uuids' namespace).
+    gap_ns : int
+        Track break, nanoseconds (:func:`ingest.people.track_uuids`).
+
+    Returns
+    -------
+    tf : pyarrow.Table
+        The rows that are not joints (the same table when there are none).
+    joints : pyarrow.Table or None
+        ``skeleton_joints`` rows (schema without ``date``), one per joint transform; None when
+        there are none.
+    """
+    joint = is_joint_frame(tf["child"], tf["is_static"])
+    if not joint.any():
+        return tf, None
+    rows = tf.filter(pa.array(joint))
+    parts = pc.extract_regex(rows["child"], FRAME_PATTERN)
+    names = pc.struct_field(parts, "joint")
+    users = pc.cast(pc.struct_field(parts, "user"), pa.int64(), safe=False).to_numpy()
+    parent = pc.dictionary_encode(rows["parent"]).combine_chunks() if isinstance(
+        rows["parent"], pa.ChunkedArray) else pc.dictionary_encode(rows["parent"])
+    parent_code = parent.indices.to_numpy().astype(np.int64)
+    # Two cameras (two trackers) number their users independently: key users by frame too.
+    key = parent_code * (1 << 32) + users
+    stamp = rows["stamp_ns"].to_numpy()
+    log_time = rows["log_time_ns"].to_numpy()
+    frame, first = frames_of_rows(key, stamp, FRAME_WINDOW_NS)
+    frame_stamp = stamp[first]
+    uuids = np.empty(len(first), dtype=object)
+    parents = parent.dictionary.to_pylist()
+    for code, name in enumerate(parents):  # a loop over camera frames, not rows
+        mine = parent_code[first] == code
+        uuids[mine] = track_uuids(f"{SOURCE}:{name}", recording, users[first][mine],
+                                  frame_stamp[mine], gap_ns)
+    n = rows.num_rows
+    table = pa.table({
+        "file_id": rows["file_id"], "topic": rows["topic"],
+        "log_time_ns": pa.array(log_time[first][frame], pa.int64()),
+        "stamp_ns": pa.array(frame_stamp[frame], pa.int64()),
+        "uuid": pa.array(uuids[frame], pa.string()),
+        "user_id": pa.array(users.astype(np.int32), pa.int32()),
+        "frame_id": rows["parent"],
+        "joint": names,
+        "x": rows["tx"], "y": rows["ty"], "z": rows["tz"],
+        "confidence": pa.array(np.ones(n, np.float32), pa.float32()),
+    })
+    schema = TABLES["skeleton_joints"].schema
+    table = table.cast(pa.schema([schema.field(name) for name in table.column_names]))
+    return tf.filter(pa.array(~joint)), table
