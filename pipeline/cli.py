@@ -209,6 +209,10 @@ def ingest(state: CliState, paths: tuple[Path, ...], force: bool, quiet_period: 
                    "boundary_noise).")
 @click.option("--videos-per-activity", type=click.IntRange(1, 20), default=3, show_default=True,
               help="cad120: videos of each activity per subject.")
+@click.option("--tracker", type=click.Choice(["skeleton", "openni", "azure"]),
+              default="skeleton", show_default=True,
+              help="How the logs publish people: the STRANDS skeleton message, openni_tracker's "
+                   "tf frames, or the Azure Kinect driver's body markers.")
 def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
              people_per_day: int | None, difficulty_spec: str, videos_per_activity: int,
              **deployment: object) -> None:

@@ -46,6 +46,7 @@ from simulate.errors import OutputExistsError, SimulationParamsError
 from simulate.layouts import DailyLayout, DeploymentLayout
 from simulate.recorder import SplitRule
 from simulate.schedule import DAILY, deployment_span
+from simulate.tracker_streams import TRACKERS
 from simulate.world import default_world
 from simulate.writers import WRITERS
 from simulate.writers.cad120 import Cad120Options, write_cad120
@@ -125,6 +126,10 @@ class SimulationParams:
         the night, rather than one recording per day ending at about 01:00.
     videos_per_activity : int
         ``cad120``: videos of each activity per subject (1 to 20; the dataset has about 3).
+    tracker : str
+        How the robot logs publish people: ``skeleton`` (the STRANDS skeleton message),
+        ``openni`` (openni_tracker's tf frames) or ``azure`` (the Azure Kinect driver's
+        markers); not for ``leeds`` or ``cad120`` (:mod:`simulate.tracker_streams`).
     """
 
     out: Path
@@ -146,6 +151,7 @@ class SimulationParams:
     around_the_clock: bool = False
     difficulty: Difficulty = field(default_factory=Difficulty)
     videos_per_activity: int = 3
+    tracker: str = "skeleton"
 
     def __post_init__(self) -> None:
         checks = (
@@ -169,6 +175,10 @@ class SimulationParams:
             ("around-the-clock", self.layout == "deployment" or not self.around_the_clock,
              "False with --layout daily (it needs --layout deployment)"),
             ("videos-per-activity", 1 <= self.videos_per_activity <= 20, "between 1 and 20"),
+            ("tracker", self.tracker in TRACKERS, f"one of {', '.join(TRACKERS)}"),
+            ("tracker", self.tracker == "skeleton" or self.format in ("mcap", "rosbag2",
+                                                                      "rosbag1"),
+             "skeleton with --format leeds or cad120 (their files hold skeletons only)"),
             ("format", self.layout == "daily" or self.format != "cad120",
              "mcap, rosbag2 or rosbag1 with --layout deployment (a CAD-120 set is no robot "
              "recording)"),
@@ -341,10 +351,10 @@ def simulate(params: SimulationParams) -> SimulationSummary:
     frames = FramesWriter(out / "ground_truth" / "frames.parquet")
     layout: DailyLayout | DeploymentLayout
     if params.layout == "daily":
-        layout = DailyLayout(out, params.format, truth)
+        layout = DailyLayout(out, params.format, truth, params.tracker)
     else:
         layout = DeploymentLayout(out, params.format, params.split_rule, params.around_the_clock,
-                                  params.time_zone, truth)
+                                  params.time_zone, truth, params.tracker)
     files: list[str] = []
     kept: list[DayResult] = []
     visited = points = 0

@@ -41,8 +41,9 @@ class DailyLayout:
         Gets a ``recordings.csv`` row per file.
     """
 
-    def __init__(self, out: Path, fmt: str, truth: GroundTruthWriter) -> None:
-        self.out, self.fmt, self.truth = out, fmt, truth
+    def __init__(self, out: Path, fmt: str, truth: GroundTruthWriter,
+                 tracker: str = "skeleton") -> None:
+        self.out, self.fmt, self.truth, self.tracker = out, fmt, truth, tracker
 
     def write_day(self, day: DayResult) -> tuple[list[Path], RecordingOf]:
         """Write one day; returns the paths written and each track's recording."""
@@ -50,7 +51,9 @@ class DailyLayout:
         recording_of: RecordingOf = {}
         for rec in day.recordings:
             robot = rec.day.name
-            paths = WRITERS[self.fmt](self.out / robot / day.date.isoformat(), day, rec)
+            folder = self.out / robot / day.date.isoformat()
+            paths = (WRITERS[self.fmt](folder, day, rec) if self.fmt == "leeds" else
+                     WRITERS[self.fmt](folder, day, rec, tracker=self.tracker))
             written += paths
             if self.fmt == "leeds":  # one folder per track, in track order
                 for tr, folder in zip(rec.tracks, paths, strict=True):
@@ -91,8 +94,8 @@ class DeploymentLayout:
     """
 
     def __init__(self, out: Path, fmt: str, rule: SplitRule, around_the_clock: bool,
-                 time_zone: str, truth: GroundTruthWriter) -> None:
-        self.out, self.fmt, self.rule = out, fmt, rule
+                 time_zone: str, truth: GroundTruthWriter, tracker: str = "skeleton") -> None:
+        self.out, self.fmt, self.rule, self.tracker = out, fmt, rule, tracker
         self.around_the_clock, self.time_zone, self.truth = around_the_clock, time_zone, truth
         self._open: dict[str, Recording] = {}
 
@@ -103,7 +106,7 @@ class DeploymentLayout:
         recording_of: RecordingOf = {}
         for rec in day.recordings:
             robot = rec.day.name
-            streams = robot_streams(day, rec, cdr=self.fmt != "rosbag1")
+            streams = robot_streams(day, rec, cdr=self.fmt != "rosbag1", tracker=self.tracker)
             recording = self._open.get(robot)
             if recording is None:
                 start = min(int(s.log_ns[0]) for s in streams if len(s.log_ns))

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ingest.msgs.definitions import JOINT_NAMES, SKELETON_ROS2
+from simulate import tracker_streams
 from simulate.day import DayResult, RobotRecording
 from simulate.encoding import (
     encode_point_cloud,
@@ -120,7 +121,8 @@ def extent(day: DayResult, rec: RobotRecording) -> tuple[int, int, int]:
     return int(t.min()), int(t.max()), count
 
 
-def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool) -> list[Stream]:
+def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool, tracker: str = "skeleton"
+                  ) -> list[Stream]:
     """Every topic of one robot-day, serialised (CDR when ``cdr``, else ROS 1).
 
     Parameters
@@ -128,6 +130,9 @@ def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool) -> list[Stream
     day : DayResult
     rec : RobotRecording
     cdr : bool
+    tracker : str
+        How people are published: ``skeleton``, ``openni`` (their joints on /tf) or ``azure``
+        (:mod:`simulate.tracker_streams`).
 
     Returns
     -------
@@ -141,8 +146,11 @@ def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool) -> list[Stream
     streams.append(Stream(TF_STATIC_TOPIC, "tf2_msgs/msg/TFMessage", state_ns[:1],
                           _rows_to_bytes(encode_tf(lay, state_ns[:1], static_transforms()))))
     lay = tf_layout(cdr, _DYNAMIC)
-    streams.append(Stream(TF_TOPIC, "tf2_msgs/msg/TFMessage", state_ns,
-                          _rows_to_bytes(encode_tf(lay, state_ns, dynamic_transforms(state)))))
+    tf = Stream(TF_TOPIC, "tf2_msgs/msg/TFMessage", state_ns,
+                _rows_to_bytes(encode_tf(lay, state_ns, dynamic_transforms(state))))
+    if tracker == "openni":
+        tf = _joined(tf, *tracker_streams.openni_tf(day, rec, cdr))
+    streams.append(tf)
     pose = np.zeros((len(state), 7))
     pose[:, :2] = state[:, :2]
     pose[:, 3:] = quat_z(state[:, 2])
@@ -155,13 +163,26 @@ def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool) -> list[Stream
     lay = joint_state_layout(cdr, PTU_JOINTS)
     streams.append(Stream(PTU_TOPIC, "sensor_msgs/msg/JointState", state_ns, _rows_to_bytes(
         encode_rows(lay, state_ns, position=ptu, velocity=velocity))))
-    streams.append(skeleton_stream(day, rec, cdr))
+    if tracker == "skeleton":
+        streams.append(skeleton_stream(day, rec, cdr))
+    elif tracker == "azure":
+        streams.append(Stream(tracker_streams.AZURE_TOPIC, tracker_streams.MARKER_ARRAY,
+                              *tracker_streams.azure_markers(day, rec, cdr, OPTICAL)))
     if rec.clouds:
         cloud_ns = _cloud_ns(day, rec)
         payloads = [encode_point_cloud(cdr, OPTICAL, int(ns), c.xyz, pack_rgb(c.rgb))
                     for ns, c in zip(cloud_ns, rec.clouds, strict=True)]
         streams.append(Stream(CLOUD_TOPIC, "sensor_msgs/msg/PointCloud2", cloud_ns, payloads))
     return streams
+
+
+def _joined(stream: Stream, log_ns: np.ndarray, payloads: list[bytes]) -> Stream:
+    """``stream`` with more messages of its topic, in log-time order (its own first on ties:
+    one topic, two publishers)."""
+    times = np.concatenate([stream.log_ns, log_ns])
+    order = np.argsort(times, kind="stable")
+    everything = stream.payloads + payloads
+    return Stream(stream.topic, stream.msgtype, times[order], [everything[i] for i in order])
 
 
 def skeleton_stream(day: DayResult, rec: RobotRecording, cdr: bool) -> Stream:

@@ -9,14 +9,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from simulate.day import DayResult, RobotRecording
 from simulate.writers.leeds import write_leeds
 from simulate.writers.mcap import write_mcap
 from simulate.writers.rosbag import write_rosbag1, write_rosbag2
 
-Writer = Callable[[Path, DayResult, RobotRecording], list[Path]]
+Writer = Callable[..., list[Path]]
 
-#: Format name -> writer(day_dir, day, recording) returning the paths written.
+#: Format name -> writer(day_dir, day, recording) returning the paths written; the robot-log
+#: writers also take ``tracker=`` (:func:`simulate.streams.robot_streams`).
 WRITERS: dict[str, Writer] = {
     "mcap": write_mcap,
     "rosbag2": write_rosbag2,

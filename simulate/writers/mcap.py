@@ -33,7 +33,8 @@ def _register_channel(writer: Writer, schemas: dict[str, int], topic: str, msgty
     return writer.register_channel(topic, MessageEncoding.CDR, schemas[msgtype], meta)
 
 
-def write_mcap(day_dir: Path, day: DayResult, rec: RobotRecording) -> list[Path]:
+def write_mcap(day_dir: Path, day: DayResult, rec: RobotRecording, tracker: str = "skeleton"
+               ) -> list[Path]:
     """Write one robot-day as ``<day_dir>/<robot>_<date>.mcap``.
 
     Parameters
@@ -42,6 +43,8 @@ def write_mcap(day_dir: Path, day: DayResult, rec: RobotRecording) -> list[Path]
         Folder of the robot-day (created).
     day : DayResult
     rec : RobotRecording
+    tracker : str
+        How people are published (:func:`simulate.streams.robot_streams`).
 
     Returns
     -------
@@ -50,7 +53,7 @@ def write_mcap(day_dir: Path, day: DayResult, rec: RobotRecording) -> list[Path]
     """
     day_dir.mkdir(parents=True, exist_ok=True)
     path = day_dir / f"{rec.day.name}_{day.date.isoformat()}.mcap"
-    streams = robot_streams(day, rec, cdr=True)
+    streams = robot_streams(day, rec, cdr=True, tracker=tracker)
     with path.open("wb") as f:
         writer = Writer(f, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
         writer.start(profile="ros2", library=LIBRARY)

@@ -15,8 +15,10 @@ from simulate.day import DayResult, RobotRecording
 from simulate.streams import TF_STATIC_TOPIC, merged, robot_streams
 
 
-def write_rosbag2(day_dir: Path, day: DayResult, rec: RobotRecording) -> list[Path]:
-    """Write one robot-day as the rosbag2 folder ``<day_dir>/<robot>_<date>/`` (sqlite3).
+def write_rosbag2(day_dir: Path, day: DayResult, rec: RobotRecording, tracker: str = "skeleton"
+                  ) -> list[Path]:
+    """Write one robot-day as the rosbag2 folder ``<day_dir>/<robot>_<date>/`` (sqlite3);
+    ``tracker`` says how people are published (:func:`simulate.streams.robot_streams`).
 
     Returns
     -------
@@ -25,7 +27,7 @@ def write_rosbag2(day_dir: Path, day: DayResult, rec: RobotRecording) -> list[Pa
     """
     day_dir.mkdir(parents=True, exist_ok=True)
     path = day_dir / f"{rec.day.name}_{day.date.isoformat()}"
-    streams = robot_streams(day, rec, cdr=True)
+    streams = robot_streams(day, rec, cdr=True, tracker=tracker)
     store = ros2_typestore()
     with Writer2(path, version=Writer2.VERSION_LATEST) as writer:
         conns = [writer.add_connection(s.topic, s.msgtype, typestore=store) for s in streams]
@@ -34,10 +36,12 @@ def write_rosbag2(day_dir: Path, day: DayResult, rec: RobotRecording) -> list[Pa
     return [path]
 
 
-def write_rosbag1(day_dir: Path, day: DayResult, rec: RobotRecording) -> list[Path]:
+def write_rosbag1(day_dir: Path, day: DayResult, rec: RobotRecording, tracker: str = "skeleton"
+                  ) -> list[Path]:
     """Write one robot-day as the ROS 1 bag ``<day_dir>/<robot>_<date>.bag``.
 
-    Skeletons use the current ROS 1 form ``skeleton_tracker/Skeleton``.
+    Skeletons use the current ROS 1 form ``skeleton_tracker/Skeleton``; ``tracker`` says how
+    people are published (:func:`simulate.streams.robot_streams`).
 
     Returns
     -------
@@ -46,7 +50,7 @@ def write_rosbag1(day_dir: Path, day: DayResult, rec: RobotRecording) -> list[Pa
     """
     day_dir.mkdir(parents=True, exist_ok=True)
     path = day_dir / f"{rec.day.name}_{day.date.isoformat()}.bag"
-    streams = robot_streams(day, rec, cdr=False)
+    streams = robot_streams(day, rec, cdr=False, tracker=tracker)
     store = ros1_typestore()
     with Writer1(path) as writer:
         conns = [writer.add_connection(s.topic, s.msgtype, typestore=store,
