@@ -18,10 +18,14 @@ read here has confidence 1.
 Detection is by content: any non-static transform whose child frame matches the pattern
 above is a joint, wherever the tf messages are logged (MCAP, bags; ROS 1 or 2) and whichever
 decoder read them. Those rows leave the ``tf`` table (they are people, not the robot) and
-become ``skeleton_joints`` rows: ``frame_id`` the parent frame, ``user_id`` N, ``joint`` the
-name, x/y/z the translation. The transforms of one user within
-:data:`FRAME_WINDOW_NS` of each other make one frame (stamped by its first); frames become
-tracks and uuids as :mod:`ingest.people` says.
+become ``skeleton_joints`` rows: ``user_id`` N, ``joint`` the name, x/y/z the translation
+turned into the optical convention (x right, y down, z forward: ``(-y, -z, x)``) that the
+other trackers' rows have and the TPCC calculus reads (DESIGN §8: the image plane is camera
+x, y). Their ``frame_id`` is ``<parent>.optical`` (:func:`optical_frame`), and the source's
+``tf`` gets the static transform from the parent to it, REP 103's optical rotation
+:data:`OPTICAL_ROTATION`, so the camera-to-map lookup reaches the same place. The
+transforms of one user within :data:`FRAME_WINDOW_NS` of each other make one frame (stamped
+by its first); frames become tracks and uuids as :mod:`ingest.people` says.
 """
 
 from __future__ import annotations
@@ -39,6 +43,15 @@ FRAME_PATTERN = rf"^(?P<joint>{'|'.join(JOINT_NAMES)})_(?P<user>[0-9]+)$"
 #: Transforms of one user this close in time are one pass of the tracker's loop (its passes
 #: are 33 ms apart at 30 Hz; one pass's joints microseconds apart), nanoseconds.
 FRAME_WINDOW_NS = 10_000_000
+#: (x, y, z, w) of the rotation from a frame with x forward, y left, z up to its optical frame
+#: (x right, y down, z forward): REP 103's camera optical frame.
+OPTICAL_ROTATION = (-0.5, 0.5, -0.5, 0.5)
+
+
+def optical_frame(parent: str) -> str:
+    """The frame the joints of openni_tracker's ``parent`` frame are given in. The dot keeps
+    it apart from any frame a robot names (ROS frame names do not use one)."""
+    return f"{parent}.optical"
 
 
 def is_joint_frame(child: pa.Array | pa.ChunkedArray, is_static: pa.Array | pa.ChunkedArray
@@ -92,17 +105,41 @@ def split_tf(tf: pa.Table, recording: str, gap_ns: int) -> tuple[pa.Table, pa.Ta
         uuids[mine] = track_uuids(f"{SOURCE}:{name}", recording, users[first][mine],
                                   frame_stamp[mine], gap_ns)
     n = rows.num_rows
+    frame_ids = pa.array([optical_frame(p) for p in parents], pa.string())
     table = pa.table({
         "file_id": rows["file_id"], "topic": rows["topic"],
         "log_time_ns": pa.array(log_time[first][frame], pa.int64()),
         "stamp_ns": pa.array(frame_stamp[frame], pa.int64()),
         "uuid": pa.array(uuids[frame], pa.string()),
         "user_id": pa.array(users.astype(np.int32), pa.int32()),
-        "frame_id": rows["parent"],
+        "frame_id": pa.DictionaryArray.from_arrays(pa.array(parent_code.astype(np.int32)),
+                                                   frame_ids),
         "joint": names,
-        "x": rows["tx"], "y": rows["ty"], "z": rows["tz"],
+        # (x forward, y left, z up) -> optical (x right, y down, z forward).
+        "x": pc.negate(rows["ty"]), "y": pc.negate(rows["tz"]), "z": rows["tx"],
         "confidence": pa.array(np.ones(n, np.float32), pa.float32()),
     })
     schema = TABLES["skeleton_joints"].schema
     table = table.cast(pa.schema([schema.field(name) for name in table.column_names]))
-    return tf.filter(pa.array(~joint)), table
+    return pa.concat_tables([tf.filter(pa.array(~joint)),
+                             _optical_transforms(rows, parent_code, parents)]), table
+
+
+def _optical_transforms(rows: pa.Table, parent_code: np.ndarray, parents: list[str]) -> pa.Table:
+    """One static ``tf`` row per parent frame: parent -> :func:`optical_frame`, stamped by the
+    first joint transform of that frame."""
+    first = [int(np.flatnonzero(parent_code == code)[0]) for code in range(len(parents))]
+    head = rows.take(pa.array(first, pa.int64()))
+    k = len(parents)
+    qx, qy, qz, qw = OPTICAL_ROTATION
+    table = pa.table({
+        "file_id": head["file_id"], "topic": head["topic"],
+        "log_time_ns": head["log_time_ns"], "stamp_ns": head["stamp_ns"],
+        "parent": pa.array(parents, pa.string()),
+        "child": pa.array([optical_frame(p) for p in parents], pa.string()),
+        **{name: pa.array(np.full(k, value), pa.float64()) for name, value in (
+            ("tx", 0.0), ("ty", 0.0), ("tz", 0.0), ("qx", qx), ("qy", qy), ("qz", qz),
+            ("qw", qw))},
+        "is_static": pa.array(np.ones(k, bool)),
+    })
+    return table.cast(TABLES["tf"].schema)

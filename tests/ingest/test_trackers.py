@@ -15,6 +15,7 @@ import pyarrow.compute as pc
 import pytest
 from rosbags.rosbag2 import Writer as Rosbag2Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from scipy.spatial.transform import Rotation
 
 from ingest.api import read_source
 from ingest.k4abt import DEFAULT_JOINTS, K4ABT_JOINTS, JointMapError, joint_slots
@@ -80,23 +81,28 @@ def test_azure_markers_carry_the_skeleton_topics_joints(day, fmt: str) -> None:
 
 
 @pytest.mark.parametrize("fmt", ["mcap", "rosbag1"])
-def test_openni_frames_carry_the_skeleton_topics_joints_in_the_tracker_axes(day, fmt) -> None:
+def test_openni_frames_carry_the_skeleton_topics_joints(day, fmt: str) -> None:
     skeleton, openni = _read(day[("mcap", "skeleton")]), _read(day[(fmt, "openni")])
     assert openni.status == "ok" and "dead_letters" not in openni.tables
     assert _roles(openni)["/tf"] == "tf+skeleton:openni"
-    # The tracker's frame is x forward, y left, z up: (z, -x, -y) of the optical frame.
-    table = plain(skeleton.tables["skeleton_joints"])
-    table = table.filter(pc.is_valid(table["x"]))
-    xyz = optical_to_link(np.column_stack([table[c].to_numpy() for c in "xyz"]))
-    want = {(s, j, round(x, 9)): tuple(p) for s, j, x, p in zip(
-        table["stamp_ns"].to_pylist(), table["joint"].to_pylist(), xyz[:, 0], xyz,
-        strict=True)}
-    got = _joints(openni)
+    want, got = _joints(skeleton), _joints(openni)
     assert len(want) > 1000 and got.keys() == want.keys()
     assert max(abs(np.subtract(want[k], got[k])).max() for k in want) == 0.0
-    # The joint frames left the tf table: what is left is the skeleton log's tf.
-    assert openni.tables["tf"].num_rows == skeleton.tables["tf"].num_rows
-    assert not pc.any(pc.match_substring_regex(openni.tables["tf"]["child"], r"_\d+$")).as_py()
+    joints = plain(openni.tables["skeleton_joints"])
+    assert set(joints["frame_id"].to_pylist()) == {"head_xtion_link.optical"}
+    # The joint frames left the tf table; one static transform takes the tracker's frame (x
+    # forward, y left, z up) to the optical one the rows are in.
+    tf = plain(openni.tables["tf"])
+    assert tf.num_rows == skeleton.tables["tf"].num_rows + 1
+    assert not pc.any(pc.match_substring_regex(tf["child"], r"_\d+$")).as_py()
+    (row,) = tf.filter(pc.equal(tf["child"], "head_xtion_link.optical")).to_pylist()
+    assert row["parent"] == "head_xtion_link" and row["is_static"]
+    rotation = Rotation.from_quat([row["qx"], row["qy"], row["qz"], row["qw"]])
+    tracked = joints.filter(pc.is_valid(joints["x"]))
+    optical = np.column_stack([tracked[c].to_numpy() for c in "xyz"])
+    # What the tracker broadcast, in its own axes, is (z, -x, -y) of the optical point.
+    assert np.allclose(rotation.apply(optical), optical_to_link(optical), atol=1e-12)
+    assert np.allclose(rotation.apply([1.0, 0.0, 0.0]), [0.0, -1.0, 0.0])  # right is -left
 
 
 def test_trackers_without_uuids_get_stable_uuids_per_track(day) -> None:
