@@ -17,9 +17,12 @@
   17 are placed between them (:func:`k4abt_joints`). Bodies are numbered from 1 in the order
   the day's tracks start, as the body-tracking SDK numbers bodies.
 
-A joint the simulated tracker lost (confidence 0 on the skeleton topic) is left out of the
-openni and azure forms (neither has a confidence to say so), so the same day read from each
-gives the same joints; a joint at confidence 0.5 is published like any other. Both forms are
+Both real trackers publish every joint of every tracked person in every frame, a lost one
+too (at a stale or guessed place: neither has a confidence to say so). The simulated ones
+publish a joint the simulated tracker lost (confidence 0 on the skeleton topic) at NaN, which
+the readers take as missing, as they take confidence 0 on the skeleton topic: the same day
+read from each form gives the same frames and the same joints. A joint at confidence 0.5 is
+published like any other. Both forms are
 serialised with rosbags' own serialisers from the typestores' definitions (Humble for CDR,
 Noetic for ROS 1), and written by the same writers as the skeleton topic.
 """
@@ -51,23 +54,27 @@ def optical_to_link(cam: np.ndarray) -> np.ndarray:
     return np.stack([cam[..., 2], -cam[..., 0], -cam[..., 1]], axis=-1)
 
 
+def _lost_at_nan(cam: np.ndarray, conf: np.ndarray) -> np.ndarray:
+    """Joint positions (n, 15, 3) with those at confidence 0 (n, 15) set to NaN."""
+    out = np.array(cam, np.float64)
+    out[conf == 0] = np.nan
+    return out
+
+
 def openni_tf(day: DayResult, rec: RobotRecording, cdr: bool) -> tuple[np.ndarray, list[bytes]]:
     """openni_tracker's joint transforms of a robot-day: log times (int64 ns, sorted) and one
     serialised TFMessage each."""
     times, payloads = [], []
     for tr in rec.tracks:
         ns = day.stamp_ns(tr.frame)
-        link = optical_to_link(tr.cam)
+        link = optical_to_link(_lost_at_nan(tr.cam, tr.conf))
         for j, name in enumerate(JOINT_NAMES):
-            seen = tr.conf[:, j] > 0
-            if not seen.any():
-                continue
             lay = tf_layout(cdr, ((OPENNI_PARENT, f"{name}_{tr.user_id}"),))
-            transform = np.zeros((int(seen.sum()), 1, 7))
-            transform[:, 0, :3] = link[seen, j]
+            transform = np.zeros((len(ns), 1, 7))
+            transform[:, 0, :3] = link[:, j]
             transform[:, 0, 6] = 1.0
-            times.append(ns[seen])
-            payloads.extend(r.tobytes() for r in encode_tf(lay, ns[seen], transform))
+            times.append(ns)
+            payloads.extend(r.tobytes() for r in encode_tf(lay, ns, transform))
     if not times:
         return np.zeros(0, np.int64), []
     log_ns = np.concatenate(times)
@@ -157,13 +164,10 @@ def azure_markers(day: DayResult, rec: RobotRecording, cdr: bool, frame_id: str
     by_stamp: dict[int, list] = {}
     for body, tr in enumerate(rec.tracks, start=1):
         ns = day.stamp_ns(tr.frame)
-        joints = k4abt_joints(tr.cam)
-        # A joint we read that the tracker lost is left out (module docstring).
-        lost = np.zeros((len(ns), len(K4ABT_JOINTS)), bool)
-        for ours, sdk in DEFAULT_JOINTS.items():
-            lost[:, K4ABT_JOINTS.index(sdk)] = tr.conf[:, _J[ours]] == 0
+        # A joint the tracker lost is at NaN, and so is what is placed from it (docstring).
+        joints = k4abt_joints(_lost_at_nan(tr.cam, tr.conf))
         for k, stamp in enumerate(ns.tolist()):
-            by_stamp.setdefault(stamp, []).append((body, joints[k], lost[k]))
+            by_stamp.setdefault(stamp, []).append((body, joints[k]))
     Header, Time = t["std_msgs/msg/Header"], t["builtin_interfaces/msg/Time"]
     Pose, Point = t["geometry_msgs/msg/Pose"], t["geometry_msgs/msg/Point"]
     Quaternion = t["geometry_msgs/msg/Quaternion"]
@@ -175,9 +179,8 @@ def azure_markers(day: DayResult, rec: RobotRecording, cdr: bool, frame_id: str
                            "stamp": Time(sec=stamp // 10**9, nanosec=stamp % 10**9),
                            "frame_id": frame_id})
         markers = []
-        for body, joints, lost in by_stamp[stamp]:
-            for j in np.flatnonzero(~lost).tolist():
-                x, y, z = joints[j].tolist()
+        for body, joints in by_stamp[stamp]:
+            for j, (x, y, z) in enumerate(joints.tolist()):
                 markers.append(dataclasses.replace(
                     template, header=header, id=body * 100 + j,
                     pose=Pose(position=Point(x=x, y=y, z=z), orientation=identity)))
