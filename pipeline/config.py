@@ -58,6 +58,15 @@ class IngestSection:
     quiet_period_s: float = _param(
         30.0, "a source is read once its files have not changed for this long, seconds (a "
         "copy or recording still under way waits for a later run); 0: read everything now")
+    tracker_gap_s: float = _param(
+        2.0, "openni_tracker, Azure Kinect and mapped trackers number their people: a number "
+        "unseen for longer than this starts a new person (uuid), seconds")
+    azure_joints: dict[str, str] = _param(
+        {}, "our joint -> Azure Kinect body-tracking joint (e.g. torso = \"SPINE_CHEST\"), "
+        "over the defaults (torso SPINE_NAVEL, hands HAND_*, feet FOOT_*)")
+    trackers: dict[str, dict[str, str]] = _param(
+        {}, "other trackers: [ingest.trackers.<name>] tables of topic, msgtype, people, "
+        "person_id, joints, joint, position, confidence and our joint names (README)")
 
 
 @dataclass(frozen=True)
@@ -228,6 +237,7 @@ _TYPE_NAMES = {
     list[str]: "a list of strings",
     list[float]: "a list of numbers",
     dict[str, str]: "a table of strings",
+    dict[str, dict[str, str]]: "a table of tables of strings",
 }
 
 
@@ -310,8 +320,23 @@ def _require(condition: bool, source: str, problem: str) -> None:
         raise ConfigError(source, problem)
 
 
+def _validate_trackers(config: Config, source: str) -> None:
+    from ingest.k4abt import JointMapError, joint_slots
+    from ingest.tracker_mapping import TrackerMappingError, mappings_of
+
+    ingest = config.ingest
+    _require(ingest.tracker_gap_s > 0, source,
+             f"ingest.tracker_gap_s = {ingest.tracker_gap_s!r} must be positive")
+    try:
+        joint_slots(ingest.azure_joints)
+        mappings_of(ingest.trackers)
+    except (JointMapError, TrackerMappingError) as err:
+        raise ConfigError(source, f"ingest: {err}") from err
+
+
 def validate(config: Config, source: str = "configuration") -> None:
     """Check the values that a type alone does not constrain."""
+    _validate_trackers(config, source)
     q, c, m, v = config.qsr, config.codewords, config.models, config.vb
     joints = set(JOINTS)
     for key in ("tpcc_origin", "tpcc_relatum"):
@@ -443,6 +468,14 @@ def config_to_dict(config: Config) -> dict[str, dict[str, Any]]:
     return dataclasses.asdict(config)
 
 
+def _inline_table(value: dict[str, Any]) -> str:
+    """A TOML inline table of strings, or of such tables."""
+    items = ", ".join(f"{json.dumps(k)} = "
+                      f"{_inline_table(v) if isinstance(v, dict) else json.dumps(v)}"
+                      for k, v in value.items())
+    return f"{{ {items} }}" if items else "{}"
+
+
 def to_toml(config: Config) -> str:
     """The full configuration as TOML, every key with its help as a comment."""
     lines = ["# activity-warehouse configuration (awh.toml). Every key is optional;",
@@ -454,9 +487,7 @@ def to_toml(config: Config) -> str:
             lines.append(f"# {param.metadata['help']}")
             value = getattr(values, param.name)
             if isinstance(value, dict):
-                inline = ", ".join(f"{json.dumps(k)} = {json.dumps(v)}"
-                                   for k, v in value.items())
-                lines.append(f"{param.name} = {{ {inline} }}" if inline else f"{param.name} = {{}}")
+                lines.append(f"{param.name} = {_inline_table(value)}")
             else:
                 # JSON scalars and lists of them are valid TOML, and stay on one line.
                 lines.append(f"{param.name} = {json.dumps(value)}")

@@ -92,7 +92,11 @@ def summary_messages(summary: IngestSummary) -> int:
 
 def ingest_options(config: Config) -> IngestOptions:
     return IngestOptions(topic_roles=dict(config.ingest.topic_roles),
-                         time_zone=config.warehouse.time_zone)
+                         time_zone=config.warehouse.time_zone,
+                         tracker_gap_s=config.ingest.tracker_gap_s,
+                         azure_joints=dict(config.ingest.azure_joints),
+                         trackers={name: dict(values)
+                                   for name, values in config.ingest.trackers.items()})
 
 
 def _skip_reason(path: str, earlier_path: str, earlier_status: str) -> str:
