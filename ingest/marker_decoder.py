@@ -2,9 +2,11 @@
 
 The generic decoder builds a Python object for every marker and every field of it (a marker
 has about 25, most of them empty), which reads an Azure Kinect body-tracking topic at a few
-hundred messages a second. Here :class:`ingest.cursors.Cursors` walks every message of a
-channel at once: the loop runs over the marker index (up to the most markers a message has)
-and the fields of a marker, with a mask of the messages that still have a marker there.
+hundred messages a second. Messages of one length almost always share one layout, which
+:mod:`ingest.marker_layout` reads as columns where they lie. The others are walked here by
+:class:`ingest.cursors.Cursors`, every message at once: the loop runs over the marker index (up
+to the most markers a message has) and the fields of a marker, with a mask of the messages
+that still have a marker there.
 
 Two layouts of ``visualization_msgs/Marker`` exist in the logs we read: ROS 1 (Noetic) and
 ROS 2 from Humble on, which added ``texture_resource``, ``texture``, ``uv_coordinates`` and
@@ -20,6 +22,7 @@ import numpy as np
 import pyarrow as pa
 
 from ingest.cursors import Cursors, string_array
+from ingest.marker_layout import layout_of, read_layout
 from ingest.reader import Payloads
 
 # The fewest bytes a serialised Marker takes (header stamp and frame id length, ns length,
@@ -84,6 +87,10 @@ def has_humble_fields(definition: str, ros1: bool) -> bool:
 def decode_markers(payloads: Payloads, ros1: bool, humble: bool) -> MarkerColumns:
     """Decode serialised MarkerArray messages (all of one channel).
 
+    Messages are grouped by length; within a group, those that share the first one's layout
+    are read as columns (:mod:`ingest.marker_layout`); the rest are walked field by field with
+    per-message cursors.
+
     Parameters
     ----------
     payloads : Payloads, length n
@@ -92,24 +99,66 @@ def decode_markers(payloads: Payloads, ros1: bool, humble: bool) -> MarkerColumn
     humble : bool
         The Marker layout has Humble's extra fields (:func:`has_humble_fields`).
     """
-    pieces = [_decode(Cursors(data, starts, payloads.lengths[where], ros1), humble)
-              for data, starts, where in payloads.parts(np.arange(len(payloads), dtype=np.int64))]
-    if not pieces:
-        return _decode(Cursors.of_bytes([], ros1), humble).columns
-    if len(pieces) == 1:
-        return pieces[0].columns
-    # One piece per buffer (an MCAP chunk): message numbers run on from piece to piece.
-    firsts = np.cumsum([0] + [p.size for p in pieces[:-1]])
+    pieces: list[MarkerColumns] = []
+    rest: list[np.ndarray] = []
+    for index in _by_length(payloads.lengths):
+        layout = layout_of(payloads[int(index[0])], ros1, humble)
+        if layout is None:
+            rest.append(index)
+            continue
+        for data, starts, where in payloads.parts(index):
+            fits, columns = read_layout(data, starts, layout, ros1)
+            pieces.append(_layout_columns(data, index[where][fits], columns))
+            rest.append(index[where][~fits])
+    leftover = np.sort(np.concatenate(rest)) if rest else np.zeros(0, np.int64)
+    if len(leftover):
+        walked = _decode(Cursors.of_bytes([payloads[int(i)] for i in leftover], ros1),
+                         humble).columns
+        pieces.append(MarkerColumns(
+            leftover[walked.message_index], walked.marker_id, walked.marker_type,
+            walked.stamp_ns, walked.frame_id, walked.xyz, leftover[walked.failed]))
+    return _joined(pieces)
+
+
+def _by_length(lengths: np.ndarray) -> list[np.ndarray]:
+    """Indices (int64, ascending) of the messages of each length."""
+    if not len(lengths):
+        return []
+    _, inverse = np.unique(lengths, return_inverse=True)
+    order = np.argsort(inverse, kind="stable").astype(np.int64)
+    return np.split(order, np.flatnonzero(np.diff(inverse[order])) + 1)
+
+
+def _layout_columns(data: np.ndarray, messages: np.ndarray, columns: dict[str, np.ndarray]
+                    ) -> MarkerColumns:
+    """The markers of messages read through a layout (:func:`read_layout`'s columns)."""
+    k = columns["marker_id"].shape[1] if columns["marker_id"].ndim == 2 else 0
     return MarkerColumns(
-        message_index=np.concatenate([p.columns.message_index + f
-                                      for p, f in zip(pieces, firsts, strict=True)]),
-        marker_id=np.concatenate([p.columns.marker_id for p in pieces]),
-        marker_type=np.concatenate([p.columns.marker_type for p in pieces]),
-        stamp_ns=np.concatenate([p.columns.stamp_ns for p in pieces]),
-        frame_id=pa.concat_arrays([p.columns.frame_id for p in pieces]),
-        xyz=np.concatenate([p.columns.xyz for p in pieces]),
-        failed=np.concatenate([p.columns.failed + f for p, f in zip(pieces, firsts, strict=True)]),
-    )
+        message_index=np.repeat(messages, k),
+        marker_id=columns["marker_id"].ravel(), marker_type=columns["marker_type"].ravel(),
+        stamp_ns=(columns["sec"] * 1_000_000_000 + columns["nanosec"]).ravel(),
+        frame_id=string_array(data, columns["frame_at"].ravel(),
+                              np.ascontiguousarray(columns["frame_len"]).ravel()),
+        xyz=columns["xyz"].reshape(-1, 3), failed=np.zeros(0, np.int64))
+
+
+def _joined(pieces: list[MarkerColumns]) -> MarkerColumns:
+    """Pieces of one channel's markers as one, in message order."""
+    if not pieces:
+        return MarkerColumns.empty(np.zeros(0, np.int64))
+    if len(pieces) == 1:
+        return pieces[0]
+    message_index = np.concatenate([p.message_index for p in pieces])
+    order = np.argsort(message_index, kind="stable")
+    frames = pa.concat_arrays([p.frame_id.cast(pa.string()) for p in pieces])
+    return MarkerColumns(
+        message_index[order],
+        np.concatenate([p.marker_id for p in pieces])[order],
+        np.concatenate([p.marker_type for p in pieces])[order],
+        np.concatenate([p.stamp_ns for p in pieces])[order],
+        frames.take(pa.array(order)),
+        np.concatenate([p.xyz for p in pieces])[order],
+        np.sort(np.concatenate([p.failed for p in pieces])))
 
 
 @dataclass(frozen=True)
