@@ -50,7 +50,8 @@ def day(tmp_path_factory) -> dict[tuple[str, str], Path]:
     root = tmp_path_factory.mktemp("tracker_day")
     out = {}
     for fmt, tracker in (("mcap", "skeleton"), ("mcap", "openni"), ("mcap", "azure"),
-                         ("rosbag1", "openni"), ("rosbag1", "azure"), ("rosbag2", "azure")):
+                         ("rosbag1", "openni"), ("rosbag1", "azure"), ("rosbag2", "openni"),
+                         ("rosbag2", "azure")):
         folder = root / f"{fmt}_{tracker}"
         simulate(SimulationParams(out=folder, days=1, seed=5, people_per_day=8, sweeps=False,
                                   state_period_s=10.0, format=fmt, tracker=tracker))
@@ -68,8 +69,6 @@ def _joints(result) -> dict[tuple[int, str], tuple[float, float, float]]:
 
 @pytest.mark.parametrize("fmt", ["mcap", "rosbag1", "rosbag2"])
 def test_azure_markers_carry_the_skeleton_topics_joints(day, fmt: str) -> None:
-    if (fmt, "azure") not in day:
-        pytest.skip("not simulated")
     skeleton, azure = _read(day[("mcap", "skeleton")]), _read(day[(fmt, "azure")])
     assert azure.status == "ok" and "dead_letters" not in azure.tables
     assert _roles(azure)["/body_tracking_data"] == "skeleton:azure"
@@ -80,7 +79,7 @@ def test_azure_markers_carry_the_skeleton_topics_joints(day, fmt: str) -> None:
     assert frames == {"head_xtion_depth_optical_frame"}
 
 
-@pytest.mark.parametrize("fmt", ["mcap", "rosbag1"])
+@pytest.mark.parametrize("fmt", ["mcap", "rosbag1", "rosbag2"])
 def test_openni_frames_carry_the_skeleton_topics_joints(day, fmt: str) -> None:
     skeleton, openni = _read(day[("mcap", "skeleton")]), _read(day[(fmt, "openni")])
     assert openni.status == "ok" and "dead_letters" not in openni.tables
