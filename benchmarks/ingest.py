@@ -16,9 +16,14 @@ states at the logger's rates, beside the skeletons, clouds and their sweeps. Bar
 the same files, rosbags' deserializer over every message awh reads, and ``awh ingest``. Goals
 (issue 18): at most 1.5 times the bare iteration, at least 100,000 messages per second per core.
 
+Per body tracker (``--tracker-days N``, 1 by default; :mod:`benchmarks.ingest_trackers`): the
+same simulated day with people as the STRANDS skeleton topic, openni_tracker's tf frames and
+the Azure Kinect driver's markers, each ingested and set against the bare read of its file.
+
 Prints medians over repeats; asserts nothing.
 
-    python -m benchmarks.ingest [--messages 100000] [--simulated-days 2] [--repeats 3]
+    python -m benchmarks.ingest [--messages 100000] [--simulated-days 2] [--tracker-days 1]
+                                [--repeats 3]
 """
 
 from __future__ import annotations
@@ -152,11 +157,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--messages", type=int, default=100_000)
     parser.add_argument("--simulated-days", type=int, default=2)
+    parser.add_argument("--tracker-days", type=int, default=1)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     skeletons_only(args)
     if args.simulated_days:
         every_topic(args)
+    if args.tracker_days:
+        from benchmarks.ingest_trackers import per_tracker
+
+        per_tracker(args.tracker_days, args.repeats)
 
 
 def every_topic(args: argparse.Namespace) -> None:
@@ -179,9 +189,9 @@ def every_topic(args: argparse.Namespace) -> None:
 
 
 def _table(rows: list[tuple[str, float, int]], bare: float) -> None:
-    print(f"{'':32} {'seconds':>8} {'messages/s':>12} {'x bare':>7}")
+    print(f"{'':52} {'seconds':>8} {'messages/s':>12} {'x bare':>7}")
     for name, seconds, count in rows:
-        print(f"{name:32} {seconds:8.2f} {count / seconds:12,.0f} {seconds / bare:7.2f}")
+        print(f"{name:52} {seconds:8.2f} {count / seconds:12,.0f} {seconds / bare:7.2f}")
 
 
 def skeletons_only(args: argparse.Namespace) -> None:
