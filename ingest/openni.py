@@ -6,7 +6,9 @@ joint: child frame ``head_N``, ``neck_N``, ``torso_N``, ``left_shoulder_N``,
 ``left_elbow_N``, ``left_hand_N``, ``right_shoulder_N``, ``right_elbow_N``, ``right_hand_N``,
 ``left_hip_N``, ``left_knee_N``, ``left_foot_N``, ``right_hip_N``, ``right_knee_N``,
 ``right_foot_N`` (our 15 joints, by the same names), parent frame the tracker's
-``camera_frame_id`` parameter (default ``openni_depth_frame``). The translation is the
+``camera_frame_id`` parameter (default ``openni_depth_frame``; the ROS 2 port names it
+``frame_id``, default ``camera_depth_frame``, and is read here as long as it keeps the frame
+names). The translation is the
 joint's position in metres in that frame, which is x forward, y left, z up (the tracker turns
 NITE's millimetres, x right/y up/z forward, into ``(z, -x, y) / 1000``); the rotation is the
 joint's orientation. Left and right are the person's own: the tracker swaps NITE's mirror-image

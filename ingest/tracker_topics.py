@@ -20,7 +20,7 @@ from ingest.k4abt import joint_slots
 from ingest.marker_decoder import MarkerColumns, decode_markers, has_humble_fields
 from ingest.reader import Connection, Payloads
 from ingest.results import IngestOptions, TopicCount
-from ingest.tracker_mapping import TrackerMapping
+from ingest.tracker_mapping import TrackerMapping, mapped_rows
 from warehouse.tables import TABLES
 
 Dead = Callable[[list[int], str], None]
@@ -83,8 +83,6 @@ def read_mapped(mapping: TrackerMapping, file_id: str, recording: str, connectio
                 options: IngestOptions, counts: TopicCount, rows: dict[str, list],
                 dead: Dead, no_decoder: str = "") -> None:
     """A topic with a configured mapping, read into rows."""
-    from ingest.tracker_mapping import mapped_rows
-
     counts.role = f"skeleton:{mapping.name}"
     every = list(range(len(times)))
     if connection.msgtype != mapping.msgtype:
