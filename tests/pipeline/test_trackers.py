@@ -123,3 +123,23 @@ def test_the_tracker_of_each_topic_is_in_raw_files(warehouses) -> None:
     tf = _all(warehouses["openni"], "tf")
     sources = _all(warehouses["openni"], "raw_files").num_rows
     assert tf.num_rows == _all(warehouses["skeleton"], "tf").num_rows + sources
+
+
+def test_tracker_settings_are_checked_when_awh_toml_is_read() -> None:
+    import tomllib
+
+    from pipeline.config import config_from_dict, to_toml
+    from pipeline.errors import ConfigError
+
+    mapping = {"topic": "/p", "msgtype": "people_msgs_x/Bodies", "joints": "joints",
+               "joint": "name", "position": "position", "head": "HEAD"}
+    config = config_from_dict({"ingest": {"azure_joints": {"torso": "SPINE_CHEST"},
+                                          "trackers": {"bodies": mapping}}})
+    assert config_from_dict(tomllib.loads(to_toml(config))) == config  # written back as TOML
+    with pytest.raises(ConfigError, match=r"ingest: 'SPINE' is not an Azure Kinect"):
+        config_from_dict({"ingest": {"azure_joints": {"torso": "SPINE"}}})
+    with pytest.raises(ConfigError, match=r"\[ingest.trackers.bodies\]: needs position"):
+        config_from_dict({"ingest": {"trackers": {"bodies": {
+            k: v for k, v in mapping.items() if k != "position"}}}})
+    with pytest.raises(ConfigError, match="must be a table of tables of strings"):
+        config_from_dict({"ingest": {"trackers": {"bodies": "x"}}})
