@@ -24,6 +24,7 @@ from simulate.cad120_script import OBJECT_SIZES, SECONDS, Script, Step
 from simulate.planner import Plan
 
 FRAME_RATE_HZ = 30
+VIDEO_PACE_SIGMA = 0.2  # log standard deviation of one video's pace around the subject's
 _UPPER = ("torso", "neck", "head", "left_shoulder", "right_shoulder")
 _LEANS = np.linspace(0.0, 0.75, 31)
 
@@ -128,9 +129,11 @@ class _Stage:
 
 def _durations(script: Script, subject: Subject, rng: np.random.Generator, time_scale: float
                ) -> np.ndarray:
-    """Frames per step (at least 8)."""
+    """Frames per step (at least 8): the subject's pace, that video's (people are quicker or
+    slower from one take to the next), and each step's own variation."""
     base = np.array([SECONDS[s.label] for s in script.steps]) * time_scale
-    seconds = base * subject.speed * rng.lognormal(0.0, subject.noise, len(base))
+    pace = subject.speed * rng.lognormal(0.0, VIDEO_PACE_SIGMA)
+    seconds = base * pace * rng.lognormal(0.0, subject.noise, len(base))
     return np.maximum(np.round(seconds * FRAME_RATE_HZ), 8).astype(int)
 
 

@@ -74,6 +74,10 @@ class Camera:
         """Room points (..., 3) into the camera frame (..., 3), metres."""
         return (np.asarray(points) - np.asarray(self.position)) @ self.rotation
 
+    def to_room(self, points: np.ndarray) -> np.ndarray:
+        """Camera points (..., 3) into the room (..., 3), metres."""
+        return np.asarray(points) @ self.rotation.T + np.asarray(self.position)
+
 
 def draw_camera(rng: np.random.Generator) -> Camera:
     """A tripod camera on the far side of the table, a little off centre, tilted down at it."""

@@ -112,13 +112,17 @@ def _pauses(rng: np.random.Generator, steps: list[Step]) -> list[Step]:
 def _arranging(rng: np.random.Generator) -> Script:
     objects = ("plate", "bowl", "cup")
     steps: list[Step] = []
-    for k, i in enumerate(rng.permutation(3)):
-        steps += _pick(int(i), f"slot:{3 + k}")
+    order = [int(i) for i in rng.permutation(3)]
+    for k, i in enumerate(order):
+        steps += _pick(i, f"slot:{3 + k}")
+    if rng.random() < 0.5:  # one of them put right again, where one started
+        i = order[int(rng.integers(3))]
+        steps += _pick(i, f"slot:{int(rng.integers(3))}")
     return Script("arranging_objects", objects, ("slot:0", "slot:1", "slot:2"), tuple(steps))
 
 
 def _cleaning(rng: np.random.Generator) -> Script:
-    scrubs = int(rng.integers(1, 4))  # people scrub once or go over it again
+    scrubs = int(rng.integers(1, 5))  # people scrub once or go over it again and again
     steps = [Step("reaching", 0), Step("opening", 0), Step("reaching", 1),
              Step("moving", 1, to="in:0"),
              *[Step("scrubbing", 1, to="in:0", target=0)] * scrubs,
@@ -132,19 +136,24 @@ def _cleaning(rng: np.random.Generator) -> Script:
 
 
 def _meal(rng: np.random.Generator) -> Script:
-    bites = [Step("eating", None, target=0) for _ in range(int(rng.integers(1, 5)))]
+    def bites() -> list[Step]:  # a meal is eaten at its own pace: a few bites or many
+        return [Step("eating", None, target=0) for _ in range(int(rng.integers(1, 7)))]
+
     drink = [Step("reaching", 1), Step("moving", 1, to="mouth"), Step("drinking", 1,
                                                                       to="mouth"),
              Step("moving", 1, to="lift"), Step("placing", 1, to="slot:2")]
-    steps = [*bites, *drink, *bites] if rng.random() < 0.7 else [*drink, *bites, *bites]
+    steps = [*bites(), *drink, *bites()] if rng.random() < 0.7 else [*drink, *bites()]
+    if rng.random() < 0.3:  # and a second drink
+        steps += [*drink, *bites()]
     return Script("having_meal", ("bowl", "cup"), ("slot:0", "slot:2"), tuple(steps))
 
 
 def _cereal(rng: np.random.Generator) -> Script:
     steps: list[Step] = []
     for obj in (1, 2) if rng.random() < 0.8 else (2, 1):
+        pours = 1 if rng.random() < 0.7 else 2  # a little more
         steps += [Step("reaching", obj), Step("moving", obj, to="over:0"),
-                  Step("pouring", obj, to="over:0", target=0),
+                  *[Step("pouring", obj, to="over:0", target=0)] * pours,
                   Step("moving", obj, to="lift"), Step("placing", obj, to=f"slot:{obj + 2}")]
     return Script("making_cereal", ("bowl", "box", "milk"), ("slot:0", "slot:1", "slot:2"),
                   tuple(steps))
@@ -168,14 +177,15 @@ def _picking(rng: np.random.Generator) -> Script:
 
 def _stacking(rng: np.random.Generator) -> Script:
     kind = "plate" if rng.random() < 0.5 else "bowl"
-    order = [int(i) for i in rng.permutation(3)]
+    n = int(rng.integers(3, 6))  # the dataset's stacks are of three to five objects of a kind
+    order = [int(i) for i in rng.permutation(n)]
     base, rest = order[0], order[1:]
     steps: list[Step] = []
     below = base
     for i in rest:
         steps += _pick(i, f"stack:{below}")
         below = i
-    return Script("stacking_objects", (kind,) * 3, ("slot:0", "slot:1", "slot:2"),
+    return Script("stacking_objects", (kind,) * n, tuple(f"slot:{i}" for i in range(n)),
                   tuple(steps))
 
 
@@ -199,11 +209,12 @@ def _medicine(rng: np.random.Generator) -> Script:
 
 def _unstacking(rng: np.random.Generator) -> Script:
     kind = "plate" if rng.random() < 0.5 else "bowl"
+    n = int(rng.integers(3, 6))
     steps: list[Step] = []
-    for k, i in enumerate((2, 1)):  # from the top of the stack down
+    for k, i in enumerate(range(n - 1, 0, -1)):  # from the top of the stack down
         steps += _pick(i, f"slot:{k + 1}")
-    return Script("unstacking_objects", (kind,) * 3, ("slot:0", "stack:0", "stack:1"),
-                  tuple(steps))
+    starts = ("slot:0", *(f"stack:{i}" for i in range(n - 1)))
+    return Script("unstacking_objects", (kind,) * n, starts, tuple(steps))
 
 
 _BUILDERS: dict[str, Callable[[np.random.Generator], Script]] = {

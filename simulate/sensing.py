@@ -8,9 +8,9 @@ An OpenNI-like tracker on an Xtion-like camera (:class:`simulate.geometry.Camera
 - a person is tracked while the torso and most joints are seen; the track starts a few frames
   after the person appears, survives short drop-outs (about 1 s), and is otherwise lost, also at
   random now and then; a person seen again gets a new uuid;
-- positions get depth-dependent noise that is correlated in time (the tracker smooths), rare
-  outliers, and left/right swaps while a person faces away (the tracker assumes a frontal
-  person);
+- positions get depth-dependent noise that is correlated in time (the tracker smooths) and rare
+  outliers (:mod:`simulate.tracker_noise`), and left/right swaps while a person faces away (the
+  tracker assumes a frontal person);
 - hands touching objects snap onto them, large objects merge into the body, joints at the image
   edge freeze (:mod:`simulate.tracker_faults`).
 
@@ -24,13 +24,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
 from simulate import difficulty as knobs
-from simulate import tracker_faults
+from simulate import tracker_faults, tracker_noise
 from simulate.body import J
 from simulate.difficulty import Difficulty
 from simulate.geometry import CameraModel, CameraPose, segment_hits_boxes
+from simulate.tracker_noise import draw_jitter
 
 
 def _mirror(name: str) -> str:
@@ -49,7 +49,6 @@ DETECT_FRAMES = 3  # logged frames a person must be seen before a track starts
 MIN_TRACK_FRAMES = 10  # the logger drops shorter tracks (people glimpsed in passing)
 DROPOUT_S = 4.0  # a track survives this long unseen (OpenNI keeps a lost user a while)
 RANDOM_LOSS_S = 900.0  # mean tracked time between spontaneous track losses
-OUTLIER_RATE = 0.004  # per joint and frame
 SWAP_PROB = 0.85  # chance a facing-away stretch is reported mirrored
 
 
@@ -144,13 +143,6 @@ def _self_occlusion(cam_xyz: np.ndarray, joints: np.ndarray) -> np.ndarray:
     s = np.sum((trunk - cam_xyz[:2]) * d, axis=-1) / np.maximum(np.sum(d * d, axis=-1), 1e-9)
     closest = cam_xyz[:2] + np.clip(s, 0, 1)[..., None] * d
     return (np.linalg.norm(closest - trunk, axis=-1) < 0.14) & (s > 0) & (s < 0.97)
-
-
-def _ar1_noise(rng: np.random.Generator, shape: tuple[int, ...], rho: float) -> np.ndarray:
-    """Unit-variance AR(1) noise along axis 0 (stationary from the first frame)."""
-    e = rng.standard_normal(shape)
-    e[0] /= np.sqrt(1 - rho * rho)  # start in the stationary distribution
-    return lfilter([np.sqrt(1 - rho * rho)], [1.0, -rho], e, axis=0)
 
 
 def sense_session(
@@ -272,7 +264,6 @@ def _report(person_id: int, session: int, frame: np.ndarray, joints: np.ndarray,
             model: CameraModel, rng: np.random.Generator, user_id: int, faults: _Faults
             ) -> Track:
     """Noise, outliers, swaps, the tracker's failures and confidences for one track."""
-    n = len(frame)
     on = faults.difficulty
     # The track's own generator for its failures, so turning one off leaves the others' draws.
     fault_rng = np.random.default_rng(rng.integers(2**63))
@@ -280,15 +271,8 @@ def _report(person_id: int, session: int, frame: np.ndarray, joints: np.ndarray,
     arm_conf = conf[:, _HANDS_ARMS]
     arm_conf[selfocc & seen[:, _HANDS_ARMS]] = 0.5
     conf[:, _HANDS_ARMS] = arm_conf
-    z = np.maximum(cam[..., 2], 0.3)
-    # Skeleton fitting is noisier than a depth pixel: a floor of 1 cm plus 1.5x the depth noise.
-    sig_depth = 0.01 + 1.5 * CameraModel.depth_sigma(z)
-    sig_lat = 0.008 + 0.003 * z
-    noise = _ar1_noise(rng, (n, 15, 3), 0.6)
-    noise *= np.stack([sig_lat, sig_lat, sig_depth], -1)
-    noise *= np.where(conf < 1.0, 4.0, 1.0)[..., None]  # guesses are poor
-    outlier = rng.random((n, 15)) < OUTLIER_RATE
-    jumps = rng.normal(0.0, 0.3, (int(outlier.sum()), 3))
+    # Drawn whether or not jitter is on, so that turning it off leaves the other draws alone.
+    jitter = draw_jitter(cam[..., 2], conf, tracker_noise.REFERENCE_CORRELATION, rng)
     out = cam.copy()
     if faults.key_boxes is not None and on.hand_snap:
         out = tracker_faults.snap_hands(out, joints, camera, faults.key_boxes,
@@ -296,8 +280,7 @@ def _report(person_id: int, session: int, frame: np.ndarray, joints: np.ndarray,
     if faults.key_boxes is not None and on.object_merge:
         out = tracker_faults.merge_objects(out, joints, camera, faults.key_boxes, fault_rng)
     if on.jitter:
-        out += noise
-        out[outlier] += jumps
+        out = jitter.apply(out)
     if on.edge_loss:
         lost = tracker_faults.edge_lost(cam, model)
         out = tracker_faults.freeze_lost(out, lost)

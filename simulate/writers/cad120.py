@@ -39,6 +39,7 @@ from simulate.cad120_scene import Camera, draw_camera, static_depth
 from simulate.cad120_script import ACTIVITIES, OBJECT_SIZES, Script, affordances, draw_script
 from simulate.cad120_set import SUBJECTS, PlannedVideo, plan_videos, stream
 from simulate.png import grey_png, palette_png
+from simulate.tracker_noise import draw_jitter, frame_correlation
 from simulate.writers.cad120_truth import Cad120Truth
 
 logger = logging.getLogger(__name__)
@@ -180,6 +181,12 @@ def _write_images(folder: Path, camera: Camera, video: Video, sizes: np.ndarray,
     return boxes, visible
 
 
+# Hands are small, quick blobs next to the objects they hold: NITE's hands wander further from
+# the true hand than its trunk joints do (elbows in between).
+_JOINT_NOISE = np.array([{"left_hand": 2.0, "right_hand": 2.0, "left_elbow": 1.4,
+                          "right_elbow": 1.4}.get(name, 1.0) for name in JOINT_NAMES])
+
+
 def _write_video(out: Path, planned: PlannedVideo, seed: int, options: Cad120Options,
                  truth: Cad120Truth) -> tuple[Script, Video, list[str]]:
     """One video's skeleton, object, transform and image files; its rows of ground truth."""
@@ -191,12 +198,17 @@ def _write_video(out: Path, planned: PlannedVideo, seed: int, options: Cad120Opt
     folder.mkdir(parents=True, exist_ok=True)
     vid = planned.video
     n = len(video.joints)
-    cam = camera.to_camera(video.joints)  # x right, y depth, z up, metres
-    order = [JOINT_NAMES.index(name) for name in CAD_JOINTS]
-    openni = cam[:, order][..., [0, 2, 1]] * 1000.0
     confidence = np.ones((n, len(CAD_JOINTS)))
     drops = rng.random(n) < 0.02
     confidence[drops, rng.integers(0, len(CAD_JOINTS), int(drops.sum()))] = 0.0
+    by_name = confidence[:, [CAD_JOINTS.index(name) for name in JOINT_NAMES]]
+    # The dataset's skeletons are NITE's, fitted to the depth image: they carry its noise.
+    true_cam = camera.to_camera(video.joints)  # x right, y depth, z up, metres
+    jitter = draw_jitter(true_cam[..., 1], by_name, frame_correlation(1 / FRAME_RATE_HZ), rng,
+                         joint_scale=_JOINT_NOISE)
+    cam = jitter.apply(true_cam, depth_axis=1)
+    order = [JOINT_NAMES.index(name) for name in CAD_JOINTS]
+    openni = cam[:, order][..., [0, 2, 1]] * 1000.0
     (folder / f"{vid}.txt").write_text(skeleton_text(openni, confidence))
     (folder / f"{vid}_globalTransform.txt").write_text(_matrix_text(camera.global_transform()))
     sizes = np.array([OBJECT_SIZES[o] for o in script.objects])
@@ -216,8 +228,8 @@ def _write_video(out: Path, planned: PlannedVideo, seed: int, options: Cad120Opt
             (y1 <= y2) & (fault == 0)
         (folder / f"{vid}_obj{i + 1}.txt").write_text(objects_text(i + 1, written[i]))
         files.append(f"{vid}_obj{i + 1}.txt")
-    by_name = confidence[:, [CAD_JOINTS.index(name) for name in JOINT_NAMES]]
-    truth.add_video(planned, script, video, camera, by_name, written, box_ok, visible)
+    truth.add_video(planned, script, video, camera, camera.to_room(cam), by_name, written,
+                    box_ok, visible)
     rel = folder.relative_to(out)
     return script, video, [str(rel / f) for f in files]
 

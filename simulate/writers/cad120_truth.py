@@ -10,8 +10,9 @@
   cam_z``: x right, y depth, z up), metres; ``held`` (in a hand), ``box_ok`` (the box written
   is the true one and inside the image), ``visible`` (share of the box's pixels that show the
   object in the depth image);
-- ``joints.parquet``: per video, frame (from 1) and joint: room and camera coordinates
-  (as above), metres, and the confidence written;
+- ``joints.parquet``: per video, frame (from 1) and joint: the position written (the tracker's,
+  noise included) in room and camera coordinates (as above), the body's true room position
+  (``true_x, true_y, true_z``), metres, and the confidence written;
 - ``transforms.csv``: ``video,m00,...,m33``, the global transform (room mm from camera mm);
 - ``key_objects.yaml``: the table, room frame (the ``map`` of every video), for
   ``awh objects import``;
@@ -55,10 +56,11 @@ class Cad120Truth:
         self._joints: list[pa.Table] = []
 
     def add_video(self, planned: PlannedVideo, script: Script, video: Video, camera: Camera,
-                  confidence: np.ndarray, boxes: np.ndarray, box_ok: np.ndarray,
-                  visible: np.ndarray) -> None:
-        """One video: ``confidence`` (n, 15) as written, in ``JOINT_NAMES`` order; ``boxes``
-        (k, n, 4) as written, ``box_ok`` and ``visible`` (k, n)."""
+                  logged: np.ndarray, confidence: np.ndarray, boxes: np.ndarray,
+                  box_ok: np.ndarray, visible: np.ndarray) -> None:
+        """One video: ``logged`` (n, 15, 3), the joints written, room frame, metres, and
+        ``confidence`` (n, 15) as written, both in ``JOINT_NAMES`` order; ``boxes`` (k, n, 4)
+        as written, ``box_ok`` and ``visible`` (k, n)."""
         n, k = len(video.joints), len(script.objects)
         vid = planned.video
         self.videos.append((vid, planned.subject.name, planned.activity, planned.repetition, n,
@@ -80,13 +82,14 @@ class Cad120Truth:
             **{name: boxes[..., i].ravel().astype(np.int32)
                for i, name in enumerate(("x1", "y1", "x2", "y2"))},
         }))
-        jcam = camera.to_camera(video.joints)
+        jcam = camera.to_camera(logged)
         self._joints.append(pa.table({
             "video": pa.array([vid] * (n * 15), pa.string()),
             "frame": np.repeat(np.arange(1, n + 1), 15).astype(np.int32),
             "joint": pa.array(list(JOINT_NAMES) * n, pa.string()),
-            **{c: video.joints[..., i].ravel() for i, c in enumerate("xyz")},
+            **{c: logged[..., i].ravel() for i, c in enumerate("xyz")},
             **{f"cam_{c}": jcam[..., i].ravel() for i, c in enumerate("xyz")},
+            **{f"true_{c}": video.joints[..., i].ravel() for i, c in enumerate("xyz")},
             "confidence": confidence.ravel().astype(np.float32),
         }))
 

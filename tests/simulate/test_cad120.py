@@ -154,6 +154,22 @@ def test_the_reader_gives_back_the_joints_and_the_room(root: Path, read_back: di
         np.testing.assert_allclose(room, expected, atol=1e-4)
 
 
+def test_the_skeletons_carry_the_trackers_noise(root: Path) -> None:
+    # NITE's joints drift around the body by a centimetre or two, smoothly from frame to frame
+    # at 30 Hz, and now and then one jumps.
+    truth = pq.read_table(root / "ground_truth" / "joints.parquet")
+    truth = truth.filter(pc.greater(truth["confidence"], 0.99))
+    error = np.stack([_column(truth, c) - _column(truth, f"true_{c}") for c in "xyz"], axis=1)
+    distance = np.linalg.norm(error, axis=1)
+    assert 0.01 < np.median(distance) < 0.05
+    assert 0.0005 < np.mean(distance > 0.3) < 0.01  # the rare outliers
+    # Lag-1 correlation along one joint of one video (rows are in frame order per joint).
+    first = truth.filter(pc.and_(pc.equal(truth["video"], truth["video"][0]),
+                                 pc.equal(truth["joint"], "torso")))
+    drift = _column(first, "x") - _column(first, "true_x")
+    assert np.corrcoef(drift[:-1], drift[1:])[0, 1] > 0.8
+
+
 def test_the_reader_gives_back_object_positions(root: Path, read_back: dict) -> None:
     truth = pq.read_table(root / "ground_truth" / "objects.parquet")
     checked = total = 0
