@@ -165,7 +165,7 @@ def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
             [t.cast(TABLES["skeleton_joints"].schema) for t in skeleton_parts])
         tables["skeleton_joints"] = joined
     for name in ("tf", "robot_poses", "joint_states", "images", "point_clouds",
-                 "object_tracks"):
+                 "object_tracks", "tracker_joints"):
         schema = TABLES[name].schema
         parts = [t.cast(schema) for t in rows.get(f"_{name}_fast", [])]
         if rows.get(name):

@@ -4,7 +4,8 @@
 :mod:`ingest.azure`), a topic with a configured mapping (:mod:`ingest.tracker_mapping`), and
 at the end of a source its tf rows (openni_tracker's joint frames, :mod:`ingest.openni`).
 Every one gives whole ``skeleton_joints`` tables (``rows["_skeleton_joints_tables"]``, masked
-by :func:`ingest.results.finish`) and (message index, error) failures for dead letters.
+by :func:`ingest.results.finish`), its ``tracker_joints`` rows (which of the tracker's joints
+each of ours came from) and (message index, error) failures for dead letters.
 """
 
 from __future__ import annotations
@@ -14,16 +15,27 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
 
 from ingest import azure, openni
-from ingest.k4abt import joint_slots
+from ingest.k4abt import K4ABT_JOINTS, joint_slots
 from ingest.marker_decoder import MarkerColumns, decode_markers, has_humble_fields
 from ingest.reader import Connection, Payloads
 from ingest.results import IngestOptions, TopicCount
 from ingest.tracker_mapping import TrackerMapping, mapped_rows
-from warehouse.tables import TABLES
+from warehouse.tables import JOINT_NAMES, TABLES
 
 Dead = Callable[[list[int], str], None]
+
+
+def record_joints(rows: dict[str, list], file_id: str, topic: str, tracker: str,
+                  pairs: dict[str, str], first_ns: int) -> None:
+    """Keep which tracker joint each of ours was read from (``tracker_joints``): ``pairs``
+    maps our joint name to the tracker's."""
+    rows.setdefault("tracker_joints", []).extend(
+        {"file_id": file_id, "topic": topic, "tracker": tracker, "joint": ours,
+         "source_joint": theirs, "log_time_ns": first_ns}
+        for ours, theirs in sorted(pairs.items(), key=lambda p: JOINT_NAMES.index(p[0])))
 
 
 def _gap_ns(options: IngestOptions) -> int:
@@ -66,8 +78,13 @@ def read_markers(file_id: str, recording: str, connection: Connection, times: np
         counts.role = None  # some other visualisation: counted, not read
         return
     counts.role = f"skeleton:{azure.SOURCE}"
-    got = azure.marker_rows(file_id, connection.topic, recording, times, columns,
-                            joint_slots(options.azure_joints), _gap_ns(options))
+    slots = joint_slots(options.azure_joints)
+    record_joints(rows, file_id, connection.topic, azure.SOURCE,
+                  {JOINT_NAMES[ours]: K4ABT_JOINTS[number]
+                   for number, ours in enumerate(slots.tolist()) if ours >= 0},
+                  int(times[0]))
+    got = azure.marker_rows(file_id, connection.topic, recording, times, columns, slots,
+                            _gap_ns(options))
     if got.table is not None:
         rows["_skeleton_joints_tables"].append(got.table)
     for k, error in got.failures:
@@ -93,6 +110,8 @@ def read_mapped(mapping: TrackerMapping, file_id: str, recording: str, connectio
     if decoder is None:
         dead(every, f"{connection.topic}: {no_decoder}")
         return
+    record_joints(rows, file_id, connection.topic, mapping.name,
+                  {ours: theirs for theirs, ours in mapping.joint_map.items()}, int(times[0]))
     index, messages = _decoded(decoder, payloads, dead)
     got = mapped_rows(mapping, file_id, recording, times[index], messages, _gap_ns(options))
     if got.table is not None:
@@ -117,6 +136,11 @@ def take_openni(rows: dict[str, list], recording: str, options: IngestOptions,
     rows["_tf_fast"], rows["tf"] = [rest], []
     rows["_skeleton_joints_tables"].append(joints)
     carriers = set(joints["topic"].unique().to_pylist())
+    file_id = joints["file_id"][0].as_py()
+    for topic in sorted(carriers):
+        first = pc.min(pc.filter(joints["log_time_ns"], pc.equal(joints["topic"], topic)))
+        record_joints(rows, file_id, topic, openni.SOURCE,
+                      {ours: f"{ours}_<user>" for ours in JOINT_NAMES}, first.as_py())
     for count in topics.values():
         if count.topic in carriers and count.role == "tf":
             count.role = f"tf+skeleton:{openni.SOURCE}"

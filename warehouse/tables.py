@@ -257,6 +257,20 @@ _SPECS: tuple[TableSpec, ...] = (
         "messages that failed to decode, with the error",
     ),
     TableSpec(
+        "tracker_joints",
+        Layer.BRONZE,
+        _schema(
+            ("file_id", pa.string()),
+            ("topic", pa.string()),
+            ("tracker", pa.string()),  # openni, azure, or the name of an awh.toml mapping
+            ("joint", pa.string()),  # ours, one of JOINT_NAMES
+            ("source_joint", pa.string()),  # the tracker's: head_<N>, SPINE_NAVEL, ...
+            ("log_time_ns", pa.int64()),  # the topic's first message in the source
+        ),
+        FileLayout.PER_SOURCE,
+        "which of a tracker's joints each of our 15 was read from, per source and topic",
+    ),
+    TableSpec(
         "annotations",
         Layer.BRONZE,
         _schema(

@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.compute as pc
 import pytest
 from rosbags.rosbag2 import Writer as Rosbag2Writer
@@ -59,6 +60,12 @@ def day(tmp_path_factory) -> dict[tuple[str, str], Path]:
     return out
 
 
+def _mapping(result) -> dict[tuple[str, str], tuple[str, str]]:
+    """(topic, our joint) -> (tracker, its joint), from the source's ``tracker_joints``."""
+    d = result.tables["tracker_joints"].select(["topic", "joint", "tracker", "source_joint"])
+    return {(t, j): (k, s) for t, j, k, s in zip(*d.to_pydict().values(), strict=True)}
+
+
 def _joints(result) -> dict[tuple[int, str], tuple[float, float, float]]:
     """(stamp ns, joint) -> camera xyz of every tracked joint (people apart by position)."""
     table = plain(result.tables["skeleton_joints"])
@@ -77,6 +84,12 @@ def test_azure_markers_carry_the_skeleton_topics_joints(day, fmt: str) -> None:
     assert max(abs(np.subtract(want[k], got[k])).max() for k in want) == 0.0
     frames = set(plain(azure.tables["skeleton_joints"])["frame_id"].to_pylist())
     assert frames == {"head_xtion_depth_optical_frame"}
+    # The mapping read is kept with the source: the driver's joint behind each of ours.
+    mapped = _mapping(azure)
+    assert mapped[("/body_tracking_data", "torso")] == ("azure", "SPINE_NAVEL")
+    assert mapped[("/body_tracking_data", "left_hand")] == ("azure", "HAND_LEFT")
+    assert mapped[("/body_tracking_data", "right_foot")] == ("azure", "FOOT_RIGHT")
+    assert len(mapped) == 15
 
 
 @pytest.mark.parametrize("fmt", ["mcap", "rosbag1", "rosbag2"])
@@ -89,6 +102,8 @@ def test_openni_frames_carry_the_skeleton_topics_joints(day, fmt: str) -> None:
     assert max(abs(np.subtract(want[k], got[k])).max() for k in want) == 0.0
     joints = plain(openni.tables["skeleton_joints"])
     assert set(joints["frame_id"].to_pylist()) == {"head_xtion_link.optical"}
+    mapped = _mapping(openni)
+    assert len(mapped) == 15 and mapped[("/tf", "left_elbow")] == ("openni", "left_elbow_<user>")
     # The joint frames left the tf table; one static transform takes the tracker's frame (x
     # forward, y left, z up) to the optical one the rows are in.
     tf = plain(openni.tables["tf"])
@@ -191,6 +206,8 @@ def test_k4abt_mapping_by_hand(tmp_path: Path) -> None:
     rows = {j: (x, y, z) for j, x, y, z in zip(*table.select(["joint", "x", "y", "z"])
                                                .to_pydict().values(), strict=True)}
     assert rows == {"torso": (1.0, 2.0, 3.0), "left_hand": (7.0, 8.0, 9.0)}
+    assert _mapping(_read(path))[("/k4a/body_tracking_data", "torso")] == ("azure",
+                                                                          "SPINE_NAVEL")
     assert set(table["user_id"].to_pylist()) == {3}
     assert set(table["frame_id"].to_pylist()) == {"depth_camera_link"}
     assert table.num_rows == 4 and len(set(table["uuid"].to_pylist())) == 1
@@ -199,6 +216,9 @@ def test_k4abt_mapping_by_hand(tmp_path: Path) -> None:
                   .tables["skeleton_joints"])
     assert dict(zip(chest["joint"].to_pylist(), chest["x"].to_pylist(), strict=True))[
         "torso"] == 4.0
+    overridden = _read(path, IngestOptions(azure_joints={"torso": "SPINE_CHEST"}))
+    assert _mapping(overridden)[("/k4a/body_tracking_data", "torso")] == ("azure",
+                                                                         "SPINE_CHEST")
 
 
 def test_a_marker_off_the_convention_is_a_dead_letter_and_the_rest_is_read(tmp_path) -> None:
@@ -281,6 +301,10 @@ def test_a_configured_mapping_reads_a_trackers_own_message(tmp_path: Path) -> No
     assert set(table["confidence"].to_pylist()) == {0.75}
     assert set(table["frame_id"].to_pylist()) == {"camera_depth_optical_frame"}
     assert len(set(table["uuid"].to_pylist())) == 1
+    assert _mapping(result) == {("/people/bodies", "head"): ("bodies", "HEAD"),
+                                ("/people/bodies", "torso"): ("bodies", "CHEST"),
+                                ("/people/bodies", "left_hand"): ("bodies", "L_HAND")}
+    assert result.tables["tracker_joints"]["date"].type == pa.date32()
 
 
 def test_a_mapping_that_does_not_fit_is_a_dead_letter_per_message(tmp_path: Path) -> None:

@@ -19,6 +19,7 @@ import pyarrow as pa
 import pytest
 
 from simulate.api import SimulationParams, simulate
+from warehouse.catalog import query
 from warehouse.lake import Warehouse
 
 from ..conftest import invoke_awh
@@ -123,6 +124,19 @@ def test_the_tracker_of_each_topic_is_in_raw_files(warehouses) -> None:
     tf = _all(warehouses["openni"], "tf")
     sources = _all(warehouses["openni"], "raw_files").num_rows
     assert tf.num_rows == _all(warehouses["skeleton"], "tf").num_rows + sources
+
+
+def test_the_joint_mapping_of_each_source_is_queryable(warehouses) -> None:
+    # One row per source, topic and joint of ours, in SQL beside raw_files.
+    wh = warehouses["mixed"]
+    rows = query(wh, "SELECT tracker, count(DISTINCT file_id) AS files, count(*) AS n, "
+                     "any_value(source_joint) FILTER (WHERE joint = 'torso') AS torso "
+                     "FROM tracker_joints GROUP BY tracker ORDER BY tracker").to_pylist()
+    files = query(wh, "SELECT count(*) AS n FROM raw_files").to_pylist()[0]["n"]
+    assert [(r["tracker"], r["torso"]) for r in rows] == [("azure", "SPINE_NAVEL"),
+                                                          ("openni", "torso_<user>")]
+    assert all(r["n"] == 15 * r["files"] for r in rows)
+    assert sum(r["files"] for r in rows) == files
 
 
 def test_tracker_settings_are_checked_when_awh_toml_is_read() -> None:
