@@ -32,6 +32,7 @@ from pipeline.config import Config
 from transforms.object_poses import ObjectPoses, ObjectRows, place_objects
 from transforms.observations import Frames, ObservationSpans, pivot_frames, split_observations
 from transforms.poses import MapPoses, RobotTrack, map_poses
+from transforms.split_tracks import join_split_tracks
 from transforms.tf_buffer import TransformBuffer
 from warehouse.lake import SOURCE_LEDGER, Warehouse
 from warehouse.table_cache import read_all
@@ -271,8 +272,13 @@ def place_day(warehouse: Warehouse, config: Config, date: dt.date) -> DayPlaceme
     """Observations of ``date`` in the map, through every transform the day needs."""
     sources = source_spans(warehouse, config.warehouse.time_zone)
     reads = list(warehouse.partition_files("skeleton_joints", date))
-    frames = pivot_frames(warehouse.read_partition("skeleton_joints", date),
-                          {f: s.recording for f, s in sources.items()})
+    recording_of_file = {f: s.recording for f, s in sources.items()}
+    numbered = read_all(warehouse, "tracker_joints", ["file_id", "topic"])
+    joints = join_split_tracks(
+        warehouse.read_partition("skeleton_joints", date), recording_of_file,
+        set(zip(numbered["file_id"].to_pylist(), numbered["topic"].to_pylist(), strict=True)),
+        round(config.ingest.tracker_gap_s * 1e9))
+    frames = pivot_frames(joints, recording_of_file)
     spans = split_observations(frames, int(config.observations.gap_split_s * 1e9), date)
     window = day_window(date, config.warehouse.time_zone, config.observations.tf_margin_s)
     recordings = set(frames.recording.tolist())

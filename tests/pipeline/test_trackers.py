@@ -157,3 +157,28 @@ def test_tracker_settings_are_checked_when_awh_toml_is_read() -> None:
             k: v for k, v in mapping.items() if k != "position"}}}})
     with pytest.raises(ConfigError, match="must be a table of tables of strings"):
         config_from_dict({"ingest": {"trackers": {"bodies": "x"}}})
+
+
+@pytest.fixture(scope="module")
+def split_warehouses(tmp_path_factory) -> dict[str, Warehouse]:
+    # Recordings split every 5 minutes, as a deployed recorder writes them: people tracked
+    # across a split are one observation, whichever tracker numbered them.
+    root = tmp_path_factory.mktemp("trackers_split")
+    out = {}
+    for tracker in ("skeleton", "openni"):
+        logs = root / f"logs_{tracker}"
+        simulate(SimulationParams(out=logs, days=DAYS, start_date=START, seed=12,
+                                  people_per_day=10, sweeps=False, state_period_s=5.0,
+                                  layout="deployment", split_minutes=5.0, tracker=tracker))
+        out[tracker] = _warehouse(root / f"wh_{tracker}", logs, [logs / "robot_1"])
+    return out
+
+
+def test_a_person_tracked_across_a_file_split_is_one_observation(split_warehouses) -> None:
+    skeleton, openni = split_warehouses["skeleton"], split_warehouses["openni"]
+    assert _all(skeleton, "raw_files").num_rows > 20  # many splits in a day
+    observations = [sorted(zip(*_all(wh, "observations").select(["start_ns", "n_frames"])
+                               .to_pydict().values(), strict=True))
+                    for wh in (skeleton, openni)]
+    assert observations[0] == observations[1]
+    assert _codewords(openni) == _codewords(skeleton)
