@@ -213,6 +213,10 @@ def ingest(state: CliState, paths: tuple[Path, ...], force: bool, quiet_period: 
               default="skeleton", show_default=True,
               help="How the logs publish people: the STRANDS skeleton message, openni_tracker's "
                    "tf frames, or the Azure Kinect driver's body markers.")
+@click.option("--images", is_flag=True,
+              help="Also log the camera's RGB frames (JPEG, one per skeleton frame, drawn from "
+                   "the true bodies) and their 2D ground truth; robot log formats only, and "
+                   "much slower.")
 def simulate(out: Path, days: int, start_date, seed: int, fmt: str, robots: int,
              people_per_day: int | None, difficulty_spec: str, videos_per_activity: int,
              **deployment: object) -> None:

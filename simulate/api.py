@@ -22,6 +22,7 @@ and in both layouts::
 
     <out>/ground_truth/annotations.csv, observations.csv, recordings.csv, frames.parquet,
                        key_objects.yaml, summary.json
+                       joints_2d.parquet          with ``images`` only
 
 Robots are named ``robot_1`` ... ``robot_N``. Dates and times of day are local to
 ``params.time_zone`` (:mod:`simulate.clock`). The same parameters give the same bytes.
@@ -39,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from simulate.activities import LABELS
+from simulate.camera_images import render_recording
 from simulate.clock import day_seconds, zone
 from simulate.day import DayResult, simulate_day
 from simulate.difficulty import Difficulty
@@ -52,6 +54,7 @@ from simulate.writers import WRITERS
 from simulate.writers.cad120 import Cad120Options, write_cad120
 from simulate.writers.frames import FramesWriter
 from simulate.writers.ground_truth import GroundTruthWriter
+from simulate.writers.joints_2d import Joints2DWriter
 
 logger = logging.getLogger(__name__)
 
@@ -130,6 +133,11 @@ class SimulationParams:
         How the robot logs publish people: ``skeleton`` (the STRANDS skeleton message),
         ``openni`` (openni_tracker's tf frames) or ``azure`` (the Azure Kinect driver's
         markers); not for ``leeds`` or ``cad120`` (:mod:`simulate.tracker_streams`).
+    images : bool
+        Also log the camera's RGB frames (JPEG, one per logged skeleton frame, drawn from the
+        true bodies) and their 2D ground truth (:mod:`simulate.camera_images`); robot logs
+        only (mcap, rosbag2, rosbag1). Off by default: rendering costs far more than the
+        rest of a day.
     """
 
     out: Path
@@ -152,6 +160,7 @@ class SimulationParams:
     difficulty: Difficulty = field(default_factory=Difficulty)
     videos_per_activity: int = 3
     tracker: str = "skeleton"
+    images: bool = False
 
     def __post_init__(self) -> None:
         checks = (
@@ -179,6 +188,8 @@ class SimulationParams:
             ("tracker", self.tracker == "skeleton" or self.format in ("mcap", "rosbag2",
                                                                       "rosbag1"),
              "skeleton with --format leeds or cad120 (their files hold skeletons only)"),
+            ("images", not self.images or self.format in ("mcap", "rosbag2", "rosbag1"),
+             "False with --format leeds or cad120 (only robot logs carry camera images)"),
             ("format", self.layout == "daily" or self.format != "cad120",
              "mcap, rosbag2 or rosbag1 with --layout deployment (a CAD-120 set is no robot "
              "recording)"),
@@ -349,6 +360,8 @@ def simulate(params: SimulationParams) -> SimulationSummary:
     world = default_world()
     truth = GroundTruthWriter(out / "ground_truth")
     frames = FramesWriter(out / "ground_truth" / "frames.parquet")
+    joints_2d = Joints2DWriter(out / "ground_truth" / "joints_2d.parquet") if params.images \
+        else None
     layout: DailyLayout | DeploymentLayout
     if params.layout == "daily":
         layout = DailyLayout(out, params.format, truth, params.tracker)
@@ -371,22 +384,30 @@ def simulate(params: SimulationParams) -> SimulationSummary:
                            state_period_s=params.state_period_s,
                            difficulty=params.difficulty)
         visited += len(day.plans)
+        if joints_2d is not None:
+            for rec in day.recordings:
+                rec.images = render_recording(day, rec, world)
         written, recording_of = layout.write_day(day)
         files += [str(p.relative_to(out)) for p in written]
         truth.add_day(day)
         frames.add_day(day, recording_of)
+        if joints_2d is not None:
+            joints_2d.add_day(day, recording_of)
         logger.info("simulated %s: %d visitors, %d observations", date.isoformat(),
                     len(day.plans), sum(len(r.tracks) for r in day.recordings))
         # Keep only what the statistics need, not the bodies, to bound memory over long runs.
         for rec in day.recordings:
             points += sum(len(c.xyz) for c in rec.clouds)
             rec.clouds = []
+            rec.images = None
             for tr in rec.tracks:
-                tr.cam = tr.truth = tr.conf = np.zeros(0)
-        day.plans = []
+                tr.cam = tr.truth = tr.conf = tr.snapped = tr.swapped = np.zeros(0)
+        day.plans, day.people = [], []
         kept.append(day)
     files += [str(p.relative_to(out)) for p in layout.finish()]
     summary = _summarise(kept, params, files, visited, points)
     files += [str(p.relative_to(out)) for p in truth.finish(world, summary.to_dict())]
     files.append(str(frames.close().relative_to(out)))
+    if joints_2d is not None:
+        files.append(str(joints_2d.close().relative_to(out)))
     return SimulationSummary(**{**summary.__dict__, "files": tuple(files)})

@@ -9,8 +9,9 @@ simulated.
 from __future__ import annotations
 
 import datetime as dt
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +28,9 @@ from simulate.schedule import DAILY, NIGHT_ARRIVAL_S, NIGHT_STAY_S, DaySpan, nig
 from simulate.sensing import PersonFrames, Track, sense_session
 from simulate.sweeps import Cloud, cast_view
 from simulate.world import World
+
+if TYPE_CHECKING:
+    from simulate.camera_images import RecordingImages
 
 _STREAM_PEOPLE, _STREAM_ROBOT, _STREAM_SENSING, _STREAM_SWEEP = 0, 1, 2, 3
 STREAM_WRITER = 4  # for writers that add noise of their own (the Leeds CPM copies)
@@ -69,12 +73,17 @@ class Annotation:
 
 @dataclass
 class RobotRecording:
-    """Everything one robot logged on one day."""
+    """Everything one robot logged on one day.
+
+    ``images`` holds the camera's rendered frames when they are asked for
+    (:func:`simulate.camera_images.render_recording`), else None.
+    """
 
     day: RobotDay
     tracks: list[Track]
     annotations: list[Annotation]
     clouds: list[Cloud]
+    images: RecordingImages | None = None
 
 
 @dataclass
@@ -97,6 +106,9 @@ class DayResult:
         One per robot.
     time_zone : str
         IANA name of the deployment's time zone.
+    people : list of PersonFrames
+        Every visitor's true body at the logged frames of their visit (what the camera
+        images draw).
     """
 
     date: dt.date
@@ -106,6 +118,7 @@ class DayResult:
     plans: list[Plan]
     recordings: list[RobotRecording]
     time_zone: str = "UTC"
+    people: list[PersonFrames] = field(default_factory=list)
 
     def stamp_ns(self, frame: np.ndarray) -> np.ndarray:
         """Nanosecond stamps of logged frames."""
@@ -229,7 +242,7 @@ def simulate_day(date: dt.date, *, seed: int, people: int, robots: int, n_waypoi
             wrng = rng_for(seed, date, _STREAM_SWEEP, r)
             clouds = [cast_view(world, v.camera, v.t, model, wrng) for v in rday.sweep]
         recordings.append(RobotRecording(rday, tracks, anns, clouds))
-    return DayResult(date, seed, midnight_ns, log_period, plans, recordings, time_zone)
+    return DayResult(date, seed, midnight_ns, log_period, plans, recordings, time_zone, frames)
 
 
 def _night_visitor(rday: RobotDay, midnight_s: float, world: World, model: CameraModel,

@@ -259,3 +259,27 @@ def encode_point_cloud(cdr: bool, frame_id: str, stamp_ns: int, xyz: np.ndarray,
     rows = lay.rows(1)
     lay.fill_stamps(rows, np.array([stamp_ns]))
     return rows[0].tobytes()
+
+
+def encode_compressed_image(cdr: bool, frame_id: str, stamp_ns: int, image_format: str,
+                            data: bytes) -> bytes:
+    """Serialise one ``sensor_msgs/CompressedImage``.
+
+    Parameters
+    ----------
+    cdr : bool
+    frame_id : str
+    stamp_ns : int
+    image_format : str
+        What ``data`` is, as image_transport names it (``jpeg``).
+    data : bytes
+        The compressed image.
+    """
+    lay = Layout(cdr)
+    lay.header(frame_id)
+    lay.string(image_format)
+    lay.prim("I", len(data))
+    lay.raw(data)
+    rows = lay.rows(1)
+    lay.fill_stamps(rows, np.array([stamp_ns]))
+    return rows[0].tobytes()

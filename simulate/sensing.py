@@ -21,7 +21,7 @@ Only frames the logger keeps are simulated (every ``log_every``-th frame of the 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -95,6 +95,10 @@ class Track:
         Reported confidences (0, 0.5 or 1).
     truth : ndarray of shape (n, 15, 3)
         True map positions of the joints as reported (after any left/right swap), metres.
+    snapped : ndarray of bool, shape (n, 15)
+        Joints reported on a key object they touched (``hand_snap``).
+    swapped : ndarray of bool, shape (n,)
+        Frames reported left/right mirrored (``left_right_swap``).
     """
 
     uuid: str
@@ -105,6 +109,8 @@ class Track:
     cam: np.ndarray
     conf: np.ndarray
     truth: np.ndarray
+    snapped: np.ndarray = field(default_factory=lambda: np.zeros((0, 15), dtype=bool))
+    swapped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
 def _person_occlusion(cam_xyz: np.ndarray, joints: np.ndarray, others: list[np.ndarray]
@@ -274,9 +280,11 @@ def _report(person_id: int, session: int, frame: np.ndarray, joints: np.ndarray,
     # Drawn whether or not jitter is on, so that turning it off leaves the other draws alone.
     jitter = draw_jitter(cam[..., 2], conf, tracker_noise.REFERENCE_CORRELATION, rng)
     out = cam.copy()
+    snapped = np.zeros(conf.shape, dtype=bool)
     if faults.key_boxes is not None and on.hand_snap:
         out = tracker_faults.snap_hands(out, joints, camera, faults.key_boxes,
                                         faults.log_period, fault_rng)
+        snapped = np.any(out != cam, axis=-1)
     if faults.key_boxes is not None and on.object_merge:
         out = tracker_faults.merge_objects(out, joints, camera, faults.key_boxes, fault_rng)
     if on.jitter:
@@ -289,10 +297,14 @@ def _report(person_id: int, session: int, frame: np.ndarray, joints: np.ndarray,
     # Facing away: the direction faced points away from the camera.
     to_cam = np.arctan2(camera.y - joints[:, J["torso"], 1], camera.x - joints[:, J["torso"], 0])
     away = np.cos(heading - to_cam) < -0.35
+    swapped = np.zeros(len(frame), dtype=bool)
     for a, b in tracker_faults.true_runs(away):
         if rng.random() < SWAP_PROB and on.left_right_swap:
             out[a:b] = out[a:b][:, _SWAP]
             conf[a:b] = conf[a:b][:, _SWAP]
             truth[a:b] = truth[a:b][:, _SWAP]
+            snapped[a:b] = snapped[a:b][:, _SWAP]  # flags stay with the joint they are about
+            swapped[a:b] = True
     uuid = rng.bytes(16).hex()
-    return Track(uuid, int(user_id % 15 + 1), person_id, session, frame, out, conf, truth)
+    return Track(uuid, int(user_id % 15 + 1), person_id, session, frame, out, conf, truth,
+                 snapped, swapped)

@@ -3,16 +3,21 @@
 The same streams feed every container format (MCAP, rosbag2, rosbag1); only the wire format
 (CDR or ROS 1) differs. Topics and frames (DESIGN §5):
 
-========================================  ===============================  ========================
-topic                                     type (ROS 2 name)                rate
-========================================  ===============================  ========================
-``/skeleton_data/incremental``            skeleton_tracker/msg/Skeleton    every logged frame
-``/tf``                                   tf2_msgs/msg/TFMessage           1 Hz static, 5 Hz moving
-``/tf_static``                            tf2_msgs/msg/TFMessage           once, at the start
-``/robot_pose``                           geometry_msgs/msg/PoseStamped    as /tf
-``/ptu/state``                            sensor_msgs/msg/JointState       as /tf
-``/head_xtion/depth_registered/points``   sensor_msgs/msg/PointCloud2      the morning sweep views
-========================================  ===============================  ========================
+==========================================  ===============================  =======================
+topic                                       type (ROS 2 name)                rate
+==========================================  ===============================  =======================
+``/skeleton_data/incremental``              skeleton_tracker/msg/Skeleton    every logged frame
+``/tf``                                     tf2_msgs/msg/TFMessage           1 Hz still, 5 Hz moving
+``/tf_static``                              tf2_msgs/msg/TFMessage           once, at the start
+``/robot_pose``                             geometry_msgs/msg/PoseStamped    as /tf
+``/ptu/state``                              sensor_msgs/msg/JointState       as /tf
+``/head_xtion/depth_registered/points``     sensor_msgs/msg/PointCloud2      the morning sweep views
+``/head_xtion/rgb/image_color/compressed``  sensor_msgs/msg/CompressedImage  skeleton frames, opt-in
+==========================================  ===============================  =======================
+
+The camera images (JPEG, only with ``--images``) are registered to the depth camera (one camera
+model, :class:`simulate.geometry.CameraModel`), so they carry the depth optical frame, as the
+skeletons do (:mod:`simulate.camera_images`).
 
 The tf tree is ``map -> base_link -> ptu_base_link -> ptu_pan_link -> ptu_tilt_link ->
 head_xtion_link -> head_xtion_depth_optical_frame``; ``base_link -> ptu_base_link`` lifts by
@@ -30,6 +35,7 @@ from ingest.msgs.definitions import JOINT_NAMES, SKELETON_ROS2
 from simulate import tracker_streams
 from simulate.day import DayResult, RobotRecording
 from simulate.encoding import (
+    encode_compressed_image,
     encode_point_cloud,
     encode_rows,
     encode_skeletons,
@@ -49,6 +55,7 @@ SKELETON_TOPIC = "/skeleton_data/incremental"
 TF_TOPIC, TF_STATIC_TOPIC = "/tf", "/tf_static"
 ROBOT_POSE_TOPIC, PTU_TOPIC = "/robot_pose", "/ptu/state"
 CLOUD_TOPIC = "/head_xtion/depth_registered/points"
+IMAGE_TOPIC = "/head_xtion/rgb/image_color/compressed"
 PTU_JOINTS = ("ptu_pan", "ptu_tilt")
 
 _DYNAMIC = ((MAP, BASE), (PTU_BASE, PAN), (PAN, TILT))
@@ -115,6 +122,8 @@ def extent(day: DayResult, rec: RobotRecording) -> tuple[int, int, int]:
     times = [_state_ns(day, rec), *(day.stamp_ns(tr.frame) for tr in rec.tracks)]
     if rec.clouds:
         times.append(_cloud_ns(day, rec))
+    if rec.images is not None:
+        times.append(rec.images.log_ns)
     t = np.concatenate(times)
     # /tf_static once, plus /tf, /robot_pose and /ptu/state at every state sample.
     count = 1 + 2 * len(rec.day.state_t) + len(t)
@@ -168,6 +177,11 @@ def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool, tracker: str =
     elif tracker == "azure":
         streams.append(Stream(tracker_streams.AZURE_TOPIC, tracker_streams.MARKER_ARRAY,
                               *tracker_streams.azure_markers(day, rec, cdr, OPTICAL)))
+    if rec.images is not None:
+        streams.append(Stream(IMAGE_TOPIC, "sensor_msgs/msg/CompressedImage", rec.images.log_ns,
+                              [encode_compressed_image(cdr, OPTICAL, int(ns), "jpeg", data)
+                               for ns, data in zip(rec.images.log_ns, rec.images.jpegs,
+                                                   strict=True)]))
     if rec.clouds:
         cloud_ns = _cloud_ns(day, rec)
         payloads = [encode_point_cloud(cdr, OPTICAL, int(ns), c.xyz, pack_rgb(c.rgb))

@@ -12,6 +12,9 @@ Files (under ``<out>/ground_truth/``):
   per file written (``file`` relative to ``<out>``; a rosbag2 bag's storage file);
 - ``frames.parquet``: one row per logged skeleton message and joint
   (:mod:`simulate.writers.frames`);
+- ``joints_2d.parquet`` (with ``--images`` only): per skeleton message and joint, where the true
+  joint is in that frame's camera image and whether the tracker got it wrong
+  (:mod:`simulate.writers.joints_2d`);
 - ``key_objects.yaml``: a list of ``{name, x, y, z, extent: [dx, dy, dz], interaction: {x, y,
   z}}`` in metres, map frame (the 12 manual key objects);
 - ``summary.json``: the statistics :func:`simulate.api.simulate` returns.

@@ -1,0 +1,207 @@
+"""Camera images (``awh simulate --images``): written by the real writer, read back with the mcap
+library, decoded with OpenCV; they draw the true bodies, the skeletons keep the tracker's faults."""
+
+from __future__ import annotations
+
+import datetime as dt
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from simulate.api import SimulationParams, simulate
+from simulate.body import J
+from simulate.camera_images import palettes
+from simulate.clock import midnight_ns
+from simulate.day import simulate_day
+from simulate.errors import SimulationParamsError
+from simulate.geometry import CameraModel
+from simulate.rgb_render import (
+    LEFT_HAND,
+    RIGHT_HAND,
+    SKIN,
+    light_gain,
+    render_frame,
+    room_view,
+)
+from simulate.streams import IMAGE_TOPIC, OPTICAL, SKELETON_TOPIC
+from simulate.world import default_world
+
+DATE = dt.date(2026, 12, 7)
+# A small day with hand snaps and swaps in view (seed 0, 12 visitors: about 3,300 frames).
+SEED, PEOPLE = 0, 12
+FAR_PX = 20.0  # a fault counts where the reported joint is this far from the truth, pixels
+
+
+def _params(out: Path, **kw: object) -> SimulationParams:
+    return SimulationParams(out=out, days=1, start_date=DATE, seed=SEED, people_per_day=PEOPLE,
+                            **kw)  # type: ignore[arg-type]
+
+
+def _read(path: Path) -> dict[str, list]:
+    """(stamp_ns, log_ns, message) by topic."""
+    out: dict[str, list] = {}
+    with path.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, message, decoded in reader.iter_decoded_messages():
+            stamp = decoded.header.stamp.sec * 1_000_000_000 + decoded.header.stamp.nanosec \
+                if hasattr(decoded, "header") else message.log_time
+            out.setdefault(channel.topic, []).append((stamp, message.log_time, decoded))
+    return out
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    base = tmp_path_factory.mktemp("images")
+    simulate(_params(base / "plain"))
+    simulate(_params(base / "images", images=True))
+    return {"plain": base / "plain", "images": base / "images"}
+
+
+@pytest.fixture(scope="module")
+def images_run(runs: dict[str, Path]) -> tuple[dict[str, list], dict[str, np.ndarray]]:
+    (path,) = sorted(runs["images"].glob("robot_1/*/*.mcap"))
+    table = pq.read_table(runs["images"] / "ground_truth" / "joints_2d.parquet")
+    columns = {c: table[c].to_numpy(zero_copy_only=False) for c in table.column_names}
+    return _read(path), columns
+
+
+def _decode(message: object) -> np.ndarray:
+    data = np.frombuffer(bytes(message.data), np.uint8)  # type: ignore[attr-defined]
+    return cv2.cvtColor(cv2.imdecode(data, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+
+
+def test_one_image_per_skeleton_frame_with_its_stamp(images_run: tuple) -> None:
+    topics, _ = images_run
+    images, skeletons = topics[IMAGE_TOPIC], topics[SKELETON_TOPIC]
+    assert len(images) == len({s for s, _, _ in skeletons}) > 1000
+    assert [s for s, _, _ in images] == sorted({s for s, _, _ in skeletons})
+    assert all(stamp == log for stamp, log, _ in images)
+    model = CameraModel()
+    for _, _, msg in images[:: len(images) // 20]:
+        assert msg.format == "jpeg" and msg.header.frame_id == OPTICAL
+        assert _decode(msg).shape == (model.height, model.width, 3)
+
+
+def _raw(path: Path) -> dict[str, list[tuple[int, bytes]]]:
+    """(log_ns, serialised message) by topic."""
+    out: dict[str, list] = {}
+    with path.open("rb") as f:
+        for _, channel, message in make_reader(f).iter_messages():
+            out.setdefault(channel.topic, []).append((message.log_time, message.data))
+    return out
+
+
+def test_the_default_day_has_no_images_and_the_same_other_messages(runs: dict[str, Path]
+                                                                   ) -> None:
+    (plain_path,) = sorted(runs["plain"].glob("robot_1/*/*.mcap"))
+    (images_path,) = sorted(runs["images"].glob("robot_1/*/*.mcap"))
+    plain, images = _raw(plain_path), _raw(images_path)
+    assert IMAGE_TOPIC not in plain
+    assert not (runs["plain"] / "ground_truth" / "joints_2d.parquet").exists()
+    assert set(images) - set(plain) == {IMAGE_TOPIC}
+    for topic, messages in plain.items():
+        assert messages == images[topic], topic
+    for name in ("frames.parquet", "annotations.csv", "observations.csv"):
+        a = (runs["plain"] / "ground_truth" / name).read_bytes()
+        assert a == (runs["images"] / "ground_truth" / name).read_bytes(), name
+
+
+def _expected_skin(columns: dict[str, np.ndarray], rows: np.ndarray) -> np.ndarray:
+    """The drawn skin colour of each row's person at full shade, RGB (rows, 3)."""
+    ids = columns["person_id"][rows]
+    skin = {i: p[SKIN] for i, p in palettes(SEED, DATE, sorted(set(ids.tolist()))).items()}
+    gain = light_gain((columns["stamp_ns"][rows] - midnight_ns(DATE, "UTC")) / 1e9)
+    return np.stack([skin[int(i)] for i in ids]) * gain[:, None]
+
+
+def _on_skin(pixels: np.ndarray, skin: np.ndarray) -> np.ndarray:
+    """Whether decoded pixels are the skin colour, lit (core) or in shadow (rim)."""
+    best = np.min([np.abs(pixels - skin * s).max(axis=1) for s in (0.7, 0.85, 1.0)], axis=0)
+    return best < 30
+
+
+def _pixels(topics: dict[str, list], columns: dict[str, np.ndarray], rows: np.ndarray,
+            u: str, v: str) -> np.ndarray:
+    by_stamp = {s: m for s, _, m in topics[IMAGE_TOPIC]}
+    out = []
+    for r in rows:
+        image = _decode(by_stamp[int(columns["stamp_ns"][r])])
+        out.append(image[int(columns[v][r]), int(columns[u][r])].astype(float))
+    return np.array(out)
+
+
+def test_true_hands_and_heads_lie_on_the_persons_skin(images_run: tuple) -> None:
+    topics, c = images_run
+    joint = c["joint"]
+    rows = np.flatnonzero(np.isin(joint, ["head", "left_hand", "right_hand"]) & c["visible"])
+    rows = rows[:: max(1, len(rows) // 300)]
+    hits = _on_skin(_pixels(topics, c, rows, "u", "v"), _expected_skin(c, rows))
+    assert hits.mean() > 0.95
+
+
+def test_snapped_hands_are_reported_off_the_hand(images_run: tuple) -> None:
+    topics, c = images_run
+    far = np.hypot(c["reported_u"] - c["u"], c["reported_v"] - c["v"]) > FAR_PX
+    inside = (c["reported_u"] >= 0) & (c["reported_u"] < 640) & (c["reported_v"] >= 0) \
+        & (c["reported_v"] < 480)
+    rows = np.flatnonzero(c["snapped"] & c["visible"] & far & inside)
+    assert len(rows) >= 10
+    rows = rows[:: max(1, len(rows) // 200)]
+    reported = _on_skin(_pixels(topics, c, rows, "reported_u", "reported_v"),
+                        _expected_skin(c, rows))
+    true = _on_skin(_pixels(topics, c, rows, "u", "v"), _expected_skin(c, rows))
+    assert true.mean() > 0.9 and reported.mean() < 0.2
+
+
+def test_swapped_frames_report_the_other_hand(images_run: tuple) -> None:
+    _, c = images_run
+    far = np.hypot(c["reported_u"] - c["u"], c["reported_v"] - c["v"]) > FAR_PX
+    left = np.flatnonzero((c["joint"] == "left_hand") & c["swapped"] & c["visible"] & far
+                          & ~c["snapped"])
+    assert len(left) >= 10
+    # The reported left hand lies near the true right hand (same message, 3 joints on).
+    right = left + (J["right_hand"] - J["left_hand"])
+    assert (c["joint"][right] == "right_hand").all()
+    near = np.hypot(c["reported_u"][left] - c["u"][right],
+                    c["reported_v"][left] - c["v"][right])
+    assert np.median(near) < FAR_PX / 2
+
+
+def test_the_image_draws_the_true_body_not_the_reported_one() -> None:
+    world = default_world()
+    day = simulate_day(DATE, seed=SEED, people=PEOPLE, robots=1, n_waypoints=4,
+                       log_period=8 / 30, sweeps=False, world=world)
+    rec = day.recordings[0]
+    model = CameraModel()
+    colours = palettes(SEED, DATE, [p.person_id for p in day.people])
+    checked = 0
+    for tr in rec.tracks:
+        camera = rec.day.sessions[tr.session].camera
+        person = next(p for p in day.people if p.person_id == tr.person_id)
+        for r in np.flatnonzero(tr.swapped)[::25]:
+            body = person.joints[np.searchsorted(person.frame, tr.frame[r])]
+            frame = render_frame(room_view(world, camera, model), camera, model, body[None],
+                                 colours[tr.person_id][None], 1.0)
+            true_uv = model.project(camera.to_camera(body))
+            reported_uv = model.project(tr.cam[r])
+            if np.hypot(*(true_uv[J["left_hand"]] - reported_uv[J["left_hand"]])) < FAR_PX:
+                continue
+            u, v = np.floor(true_uv[J["left_hand"]]).astype(int)
+            ru, rv = np.floor(reported_uv[J["left_hand"]]).astype(int)
+            if not (0 <= u < 640 and 0 <= v < 480 and 0 <= ru < 640 and 0 <= rv < 480):
+                continue
+            if frame.part[v, u] != LEFT_HAND or tr.conf[r, J["left_hand"]] == 0:
+                continue  # hidden behind the trunk
+            assert frame.part[rv, ru] != LEFT_HAND
+            checked += frame.part[rv, ru] == RIGHT_HAND
+    assert checked >= 3
+
+
+def test_images_only_for_robot_logs(tmp_path: Path) -> None:
+    with pytest.raises(SimulationParamsError, match="images"):
+        _params(tmp_path, images=True, format="leeds")
