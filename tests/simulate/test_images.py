@@ -13,6 +13,9 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from ingest.api import read_source
+from ingest.results import IngestOptions
+from ingest.sources import discover
 from simulate.api import SimulationParams, simulate
 from simulate.body import J
 from simulate.camera_images import palettes
@@ -205,3 +208,32 @@ def test_the_image_draws_the_true_body_not_the_reported_one() -> None:
 def test_images_only_for_robot_logs(tmp_path: Path) -> None:
     with pytest.raises(SimulationParamsError, match="images"):
         _params(tmp_path, images=True, format="leeds")
+
+
+def test_ingest_reads_the_images_as_references(runs: dict[str, Path], images_run: tuple) -> None:
+    topics, _ = images_run
+    (path,) = sorted(runs["images"].glob("robot_1/*/*.mcap"))
+    [source] = discover([path])
+    result = read_source(source, IngestOptions())
+    assert result.status == "ok", result.error
+    images = result.tables["images"]
+    assert images.num_rows == len(topics[IMAGE_TOPIC])
+    assert set(images.column("topic").to_pylist()) == {IMAGE_TOPIC}
+    assert set(images.column("frame_id").to_pylist()) == {OPTICAL}
+    assert set(images.column("format").to_pylist()) == {"jpeg"}
+    assert sorted(images.column("stamp_ns").to_pylist()) == [s for s, _, _ in topics[IMAGE_TOPIC]]
+    assert min(images.column("size_bytes").to_pylist()) > 1000
+
+
+@pytest.mark.parametrize("fmt", ["rosbag2", "rosbag1"])
+def test_rosbags_carry_the_images(tmp_path: Path, fmt: str) -> None:
+    out = tmp_path / fmt
+    simulate(SimulationParams(out=out, days=1, start_date=DATE, seed=SEED, people_per_day=3,
+                              format=fmt, images=True, sweeps=False, state_period_s=10.0))
+    [source] = discover([next((out / "robot_1").glob("*/robot_1_*"))])
+    result = read_source(source, IngestOptions())
+    assert result.status == "ok", result.error
+    skeleton = set(result.tables["skeleton_joints"].column("stamp_ns").to_pylist())
+    images = result.tables["images"]
+    assert sorted(images.column("stamp_ns").to_pylist()) == sorted(skeleton)
+    assert set(images.column("format").to_pylist()) == {"jpeg"}
