@@ -170,9 +170,9 @@ def person_palette(rng: np.random.Generator) -> np.ndarray:
     return np.stack([skin, shirt, trousers, shoes])
 
 
-def _colour(base: np.ndarray, shade: float) -> tuple[float, float, float]:
-    c = np.clip(base * shade, 0, 255)
-    return float(c[0]), float(c[1]), float(c[2])
+def _colour(base: tuple[float, float, float], shade: float) -> tuple[float, float, float]:
+    r, g, b = base
+    return min(r * shade, 255.0), min(g * shade, 255.0), min(b * shade, 255.0)
 
 
 def _draw_person(frame: Frame, depth: np.ndarray, model: CameraModel, cam: np.ndarray,
@@ -197,6 +197,7 @@ def _draw_person(frame: Frame, depth: np.ndarray, model: CameraModel, cam: np.nd
     layer_d = np.full((h, w), np.inf, np.float32)
     layer_c = np.zeros((h, w, 3), np.uint8)
     layer_p = np.zeros((h, w), np.uint8)
+    lit = [tuple(float(c) for c in colour * gain) for colour in palette]
     parts = []
     for a, b, radius, part, role in LIMBS:
         parts.append((float(z[[J[a], J[b]]].mean()), "line", (J[a], J[b]), radius, part, role))
@@ -208,7 +209,7 @@ def _draw_person(frame: Frame, depth: np.ndarray, model: CameraModel, cam: np.nd
         if min(float(z[j]) for j in joints) < _NEAR_Z:
             continue
         px = max(1, round(radius * model.fx / d))
-        base = palette[role] * gain
+        base = lit[role]
         for layer, value in ((layer_d, d), (layer_p, part), (layer_c, _colour(base, 0.7))):
             _shape(layer, kind, local, joints, px, value, shift)
         # The lit core: narrower, brighter, a little up (the light is overhead).
@@ -216,10 +217,11 @@ def _draw_person(frame: Frame, depth: np.ndarray, model: CameraModel, cam: np.nd
         _shape(layer_c, kind, core, joints, max(1, (2 * px) // 3), _colour(base, 1.0), shift)
     region = depth[y1:y2, x1:x2]
     nearer = layer_d < region
-    region[nearer] = layer_d[nearer]
-    frame.rgb[y1:y2, x1:x2][nearer] = layer_c[nearer]
-    frame.part[y1:y2, x1:x2][nearer] = layer_p[nearer]
-    frame.owner[y1:y2, x1:x2][nearer] = index
+    # copyto with a mask: much cheaper than boolean indexing on these small regions.
+    np.copyto(region, layer_d, where=nearer)
+    np.copyto(frame.rgb[y1:y2, x1:x2], layer_c, where=nearer[..., None])
+    np.copyto(frame.part[y1:y2, x1:x2], layer_p, where=nearer)
+    np.copyto(frame.owner[y1:y2, x1:x2], np.int16(index), where=nearer)
 
 
 def _shape(layer: np.ndarray, kind: str, pts: np.ndarray, joints: tuple[int, ...], px: int,

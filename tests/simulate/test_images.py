@@ -18,15 +18,17 @@ from ingest.results import IngestOptions
 from ingest.sources import discover
 from simulate.api import SimulationParams, simulate
 from simulate.body import J
-from simulate.camera_images import palettes
+from simulate.camera_images import _SHOWS, palettes
 from simulate.clock import midnight_ns
-from simulate.day import simulate_day
+from simulate.day import DayResult, simulate_day
 from simulate.errors import SimulationParamsError
 from simulate.geometry import CameraModel
 from simulate.rgb_render import (
     LEFT_HAND,
     RIGHT_HAND,
+    ROOM,
     SKIN,
+    TORSO,
     light_gain,
     render_frame,
     room_view,
@@ -175,10 +177,49 @@ def test_swapped_frames_report_the_other_hand(images_run: tuple) -> None:
     assert np.median(near) < FAR_PX / 2
 
 
-def test_the_image_draws_the_true_body_not_the_reported_one() -> None:
+@pytest.fixture(scope="module")
+def day() -> DayResult:
+    """The images run's day, in memory (true bodies and tracks)."""
+    return simulate_day(DATE, seed=SEED, people=PEOPLE, robots=1, n_waypoints=4,
+                        log_period=8 / 30, sweeps=False, world=default_world())
+
+
+def test_render_draws_each_joint_on_its_part_and_nearer_people_in_front(day: DayResult
+                                                                        ) -> None:
+    world, model = default_world(), CameraModel()
+    rec = day.recordings[0]
+    tr = max(rec.tracks, key=lambda t: int(t.conf.sum()))
+    camera = rec.day.sessions[tr.session].camera
+    person = next(p for p in day.people if p.person_id == tr.person_id)
+    cams = camera.to_camera(person.joints)
+    in_view = np.flatnonzero(model.in_view(cams).all(axis=1))
+    room = room_view(world, camera, model)
+    palette = np.stack([palettes(SEED, DATE, [tr.person_id])[tr.person_id]])
+    empty = render_frame(room, camera, model, np.zeros((0, 15, 3)), palette[:0], 1.0)
+    assert (empty.owner == -1).all() and (empty.part == ROOM).all()
+    assert np.array_equal(empty.rgb, room.rgb)
+    shown = []
+    for r in in_view[:: max(1, len(in_view) // 40)]:
+        frame = render_frame(room, camera, model, person.joints[r][None], palette, 1.0)
+        u, v = np.floor(model.project(cams[r])).astype(int).T
+        shown.append(_SHOWS[np.arange(15), frame.part[v, u]] & (frame.owner[v, u] == 0))
+    # Seen from the side, an arm hides the neck and the far hand hides behind a leg.
+    share = np.mean(shown, axis=0)
+    assert share.mean() > 0.85 and share[J["head"]] > 0.95 and share[J["torso"]] > 0.9
+    r = int(in_view[0])
+    body = person.joints[r]
+    u, v = np.floor(model.project(cams[r])).astype(int).T
+    # The same body again half a metre farther along the camera's ray: hidden behind the first.
+    ray = body[J["torso"]] - camera.origin
+    behind = body + 0.5 * ray / np.linalg.norm(ray)
+    both = render_frame(room, camera, model, np.stack([behind, body]),
+                        np.concatenate([palette, palette]), 1.0)
+    tu, tv = u[J["torso"]], v[J["torso"]]
+    assert both.owner[tv, tu] == 1 and both.part[tv, tu] == TORSO
+
+
+def test_the_image_draws_the_true_body_not_the_reported_one(day: DayResult) -> None:
     world = default_world()
-    day = simulate_day(DATE, seed=SEED, people=PEOPLE, robots=1, n_waypoints=4,
-                       log_period=8 / 30, sweeps=False, world=world)
     rec = day.recordings[0]
     model = CameraModel()
     colours = palettes(SEED, DATE, [p.person_id for p in day.people])
