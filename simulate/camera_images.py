@@ -33,6 +33,7 @@ from simulate.rgb_render import (
     RIGHT_HAND,
     RIGHT_LEG,
     TORSO,
+    Frame,
     encode_jpeg,
     light_gain,
     person_palette,
@@ -54,10 +55,10 @@ JOINT_PARTS: dict[str, tuple[int, ...]] = {
     "left_foot": (LEFT_LEG,), "right_hip": (TORSO, RIGHT_LEG), "right_knee": (RIGHT_LEG,),
     "right_foot": (RIGHT_LEG,),
 }
-# (15, 9) lookup: does part p show joint j.
-_SHOWS = np.zeros((len(J), 9), dtype=bool)
+#: Lookup of shape (15, 9): does a pixel of part p (:mod:`simulate.rgb_render`) show joint j.
+SHOWS = np.zeros((len(J), 9), dtype=bool)
 for _name, _parts in JOINT_PARTS.items():
-    _SHOWS[J[_name], list(_parts)] = True
+    SHOWS[J[_name], list(_parts)] = True
 
 
 @dataclass
@@ -133,6 +134,21 @@ def palettes(seed: int, date: dt.date, person_ids: list[int]) -> dict[int, np.nd
             for i in person_ids}
 
 
+def _true_pixels(image: Frame, cam: np.ndarray, slot: int, model: CameraModel
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pixels (15, 2), depths (15,) and visibility (15,) of one person's true joints ``cam``
+    (optical frame, metres), drawn as person ``slot`` of ``image``."""
+    front = cam[:, 2] > 0.05
+    p = model.project(cam)
+    px = np.floor(p).astype(np.int64)
+    inside = front & (px[:, 0] >= 0) & (px[:, 0] < model.width) & (px[:, 1] >= 0) \
+        & (px[:, 1] < model.height)
+    u, v = px[inside, 0], px[inside, 1]
+    seen = np.zeros(len(J), dtype=bool)
+    seen[inside] = (image.owner[v, u] == slot) & SHOWS[np.flatnonzero(inside), image.part[v, u]]
+    return np.where(front[:, None], p, np.nan), cam[:, 2], seen
+
+
 def render_recording(day: DayResult, rec: RobotRecording, world: World,
                      model: CameraModel | None = None) -> RecordingImages:
     """Render the camera frames of one robot-day and their 2D ground truth.
@@ -183,21 +199,9 @@ def render_recording(day: DayResult, rec: RobotRecording, world: World,
         jpegs.append(encode_jpeg(image.rgb, JPEG_QUALITY))
         ids = [day.people[i].person_id for i in slots]
         for m in range(bounds[k], bounds[k + 1]):
-            tr = tracks[track_of[m]]
-            slot = ids.index(tr.person_id)
-            cam = camera.to_camera(bodies[slot])
-            front = cam[:, 2] > 0.05
-            p = model.project(cam)
-            uv[m] = np.where(front[:, None], p, np.nan)
-            depth[m] = cam[:, 2]
-            px = np.floor(p).astype(np.int64)
-            inside = front & (px[:, 0] >= 0) & (px[:, 0] < model.width) & (px[:, 1] >= 0) \
-                & (px[:, 1] < model.height)
-            u, v = px[inside, 0], px[inside, 1]
-            seen = np.zeros(len(J), dtype=bool)
-            seen[inside] = (image.owner[v, u] == slot) & _SHOWS[np.flatnonzero(inside),
-                                                                image.part[v, u]]
-            visible[m] = seen
+            slot = ids.index(tracks[track_of[m]].person_id)
+            uv[m], depth[m], visible[m] = _true_pixels(image, camera.to_camera(bodies[slot]),
+                                                       slot, model)
     reported = np.stack([tracks[t].cam[r] for t, r in zip(track_of, row_of, strict=True)]) \
         if n else np.zeros((0, len(J), 3))
     conf = np.stack([tracks[t].conf[r] for t, r in zip(track_of, row_of, strict=True)]) \

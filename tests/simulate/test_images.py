@@ -18,7 +18,7 @@ from ingest.results import IngestOptions
 from ingest.sources import discover
 from simulate.api import SimulationParams, simulate
 from simulate.body import J
-from simulate.camera_images import _SHOWS, palettes
+from simulate.camera_images import SHOWS, palettes
 from simulate.clock import midnight_ns
 from simulate.day import DayResult, simulate_day
 from simulate.errors import SimulationParamsError
@@ -202,7 +202,7 @@ def test_render_draws_each_joint_on_its_part_and_nearer_people_in_front(day: Day
     for r in in_view[:: max(1, len(in_view) // 40)]:
         frame = render_frame(room, camera, model, person.joints[r][None], palette, 1.0)
         u, v = np.floor(model.project(cams[r])).astype(int).T
-        shown.append(_SHOWS[np.arange(15), frame.part[v, u]] & (frame.owner[v, u] == 0))
+        shown.append(SHOWS[np.arange(15), frame.part[v, u]] & (frame.owner[v, u] == 0))
     # Seen from the side, an arm hides the neck and the far hand hides behind a leg.
     share = np.mean(shown, axis=0)
     assert share.mean() > 0.85 and share[J["head"]] > 0.95 and share[J["torso"]] > 0.9
