@@ -71,7 +71,8 @@ class Joints2D:
     person_id : ndarray of int64, shape (n,)
     stamp_ns : ndarray of int64, shape (n,)
     uv : ndarray of float64, shape (n, 15, 2)
-        Pixel coordinates of the true joints (NaN behind the camera).
+        Pixel coordinates of the true joints, the centre of pixel (0, 0) at (0, 0) as in ROS
+        and OpenCV: the CameraInfo's K applied to the joint (NaN behind the camera).
     depth : ndarray of float64, shape (n, 15)
         Optical-frame depth of the true joints, metres.
     visible : ndarray of bool, shape (n, 15)
@@ -103,6 +104,8 @@ class RecordingImages:
         Stamps, nanoseconds since the epoch, increasing.
     jpegs : list of bytes, length m
     joints_2d : Joints2D
+    model : CameraModel
+        The camera they were drawn with (its intrinsics go into each image's CameraInfo).
     seconds : float
         Wall-clock time spent rendering and encoding, seconds.
     """
@@ -110,6 +113,7 @@ class RecordingImages:
     log_ns: np.ndarray
     jpegs: list[bytes]
     joints_2d: Joints2D
+    model: CameraModel
     seconds: float = 0.0
 
 
@@ -139,8 +143,8 @@ def _true_pixels(image: Frame, cam: np.ndarray, slot: int, model: CameraModel
     """Pixels (15, 2), depths (15,) and visibility (15,) of one person's true joints ``cam``
     (optical frame, metres), drawn as person ``slot`` of ``image``."""
     front = cam[:, 2] > 0.05
-    p = model.project(cam)
-    px = np.floor(p).astype(np.int64)
+    p = model.project(cam) - 0.5  # ROS's and OpenCV's pixel convention: centres at integers
+    px = np.floor(p + 0.5).astype(np.int64)
     inside = front & (px[:, 0] >= 0) & (px[:, 0] < model.width) & (px[:, 1] >= 0) \
         & (px[:, 1] < model.height)
     u, v = px[inside, 0], px[inside, 1]
@@ -206,7 +210,7 @@ def render_recording(day: DayResult, rec: RobotRecording, world: World,
         if n else np.zeros((0, len(J), 3))
     conf = np.stack([tracks[t].conf[r] for t, r in zip(track_of, row_of, strict=True)]) \
         if n else np.zeros((0, len(J)))
-    rep = model.project(reported)
+    rep = model.project(reported) - 0.5
     rep[(conf == 0) | (reported[..., 2] <= 0.05)] = np.nan
     joints_2d = Joints2D(
         uuid=[tracks[t].uuid for t in track_of],
@@ -219,4 +223,4 @@ def render_recording(day: DayResult, rec: RobotRecording, world: World,
     seconds = time.perf_counter() - started
     logger.info("%s %s: %d camera frames in %.1f s (%.0f frames/s)", rec.day.name,
                 day.date.isoformat(), len(jpegs), seconds, len(jpegs) / max(seconds, 1e-9))
-    return RecordingImages(day.stamp_ns(frames), jpegs, joints_2d, seconds)
+    return RecordingImages(day.stamp_ns(frames), jpegs, joints_2d, model, seconds)

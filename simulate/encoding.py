@@ -283,3 +283,22 @@ def encode_compressed_image(cdr: bool, frame_id: str, stamp_ns: int, image_forma
     rows = lay.rows(1)
     lay.fill_stamps(rows, np.array([stamp_ns]))
     return rows[0].tobytes()
+
+
+def camera_info_layout(cdr: bool, frame_id: str, width: int, height: int) -> Layout:
+    """Layout of ``sensor_msgs/CameraInfo`` (plumb_bob, no distortion, no binning, full ROI);
+    fields ``k`` (9), ``r`` (9) and ``p`` (12), float64, row-major."""
+    lay = Layout(cdr)
+    lay.header(frame_id)
+    lay.prim("I", height)
+    lay.prim("I", width)
+    lay.string("plumb_bob")
+    lay.prim("I", 5)  # d: five distortion coefficients, all zero
+    lay.prim("d", 0.0, count=5)
+    lay.prim("d", 0.0, "k", 9)
+    lay.prim("d", 0.0, "r", 9)
+    lay.prim("d", 0.0, "p", 12)
+    lay.prim("I", 0, count=2)  # binning x, y: none
+    lay.prim("I", 0, count=4)  # roi: x and y offset, height, width (0: the full image)
+    lay.prim("B", 0)  # roi.do_rectify
+    return lay

@@ -13,11 +13,13 @@ topic                                       type (ROS 2 name)                rat
 ``/ptu/state``                              sensor_msgs/msg/JointState       as /tf
 ``/head_xtion/depth_registered/points``     sensor_msgs/msg/PointCloud2      the morning sweep views
 ``/head_xtion/rgb/image_color/compressed``  sensor_msgs/msg/CompressedImage  skeleton frames, opt-in
+``/head_xtion/rgb/camera_info``             sensor_msgs/msg/CameraInfo       with each image
 ==========================================  ===============================  =======================
 
 The camera images (JPEG, only with ``--images``) are registered to the depth camera (one camera
 model, :class:`simulate.geometry.CameraModel`), so they carry the depth optical frame, as the
-skeletons do (:mod:`simulate.camera_images`).
+skeletons do (:mod:`simulate.camera_images`); each image's ``CameraInfo`` has the model's
+intrinsics in ROS's convention (the centre of pixel (0, 0) at (0, 0)).
 
 The tf tree is ``map -> base_link -> ptu_base_link -> ptu_pan_link -> ptu_tilt_link ->
 head_xtion_link -> head_xtion_depth_optical_frame``; ``base_link -> ptu_base_link`` lifts by
@@ -33,8 +35,10 @@ import numpy as np
 
 from ingest.msgs.definitions import JOINT_NAMES, SKELETON_ROS2
 from simulate import tracker_streams
+from simulate.camera_images import RecordingImages
 from simulate.day import DayResult, RobotRecording
 from simulate.encoding import (
+    camera_info_layout,
     encode_compressed_image,
     encode_point_cloud,
     encode_rows,
@@ -56,6 +60,7 @@ TF_TOPIC, TF_STATIC_TOPIC = "/tf", "/tf_static"
 ROBOT_POSE_TOPIC, PTU_TOPIC = "/robot_pose", "/ptu/state"
 CLOUD_TOPIC = "/head_xtion/depth_registered/points"
 IMAGE_TOPIC = "/head_xtion/rgb/image_color/compressed"
+CAMERA_INFO_TOPIC = "/head_xtion/rgb/camera_info"
 PTU_JOINTS = ("ptu_pan", "ptu_tilt")
 
 _DYNAMIC = ((MAP, BASE), (PTU_BASE, PAN), (PAN, TILT))
@@ -122,8 +127,8 @@ def extent(day: DayResult, rec: RobotRecording) -> tuple[int, int, int]:
     times = [_state_ns(day, rec), *(day.stamp_ns(tr.frame) for tr in rec.tracks)]
     if rec.clouds:
         times.append(_cloud_ns(day, rec))
-    if rec.images is not None:
-        times.append(rec.images.log_ns)
+    if rec.images is not None:  # an image and its CameraInfo
+        times += [rec.images.log_ns, rec.images.log_ns]
     t = np.concatenate(times)
     # /tf_static once, plus /tf, /robot_pose and /ptu/state at every state sample.
     count = 1 + 2 * len(rec.day.state_t) + len(t)
@@ -178,16 +183,30 @@ def robot_streams(day: DayResult, rec: RobotRecording, cdr: bool, tracker: str =
         streams.append(Stream(tracker_streams.AZURE_TOPIC, tracker_streams.MARKER_ARRAY,
                               *tracker_streams.azure_markers(day, rec, cdr, OPTICAL)))
     if rec.images is not None:
-        streams.append(Stream(IMAGE_TOPIC, "sensor_msgs/msg/CompressedImage", rec.images.log_ns,
-                              [encode_compressed_image(cdr, OPTICAL, int(ns), "jpeg", data)
-                               for ns, data in zip(rec.images.log_ns, rec.images.jpegs,
-                                                   strict=True)]))
+        streams += image_streams(rec.images, cdr)
     if rec.clouds:
         cloud_ns = _cloud_ns(day, rec)
         payloads = [encode_point_cloud(cdr, OPTICAL, int(ns), c.xyz, pack_rgb(c.rgb))
                     for ns, c in zip(cloud_ns, rec.clouds, strict=True)]
         streams.append(Stream(CLOUD_TOPIC, "sensor_msgs/msg/PointCloud2", cloud_ns, payloads))
     return streams
+
+
+def image_streams(images: RecordingImages, cdr: bool) -> list[Stream]:
+    """The camera's JPEG images and, with each, its ``CameraInfo``."""
+    ns = images.log_ns
+    jpegs = [encode_compressed_image(cdr, OPTICAL, int(t), "jpeg", data)
+             for t, data in zip(ns, images.jpegs, strict=True)]
+    m = images.model
+    k = np.array([[m.fx, 0.0, m.width / 2.0 - 0.5], [0.0, m.fy, m.height / 2.0 - 0.5],
+                  [0.0, 0.0, 1.0]])
+    lay = camera_info_layout(cdr, OPTICAL, m.width, m.height)
+    n = len(ns)
+    info = encode_rows(lay, ns, k=np.tile(k.reshape(-1), (n, 1)),
+                       r=np.tile(np.eye(3).reshape(-1), (n, 1)),
+                       p=np.tile(np.hstack([k, np.zeros((3, 1))]).reshape(-1), (n, 1)))
+    return [Stream(IMAGE_TOPIC, "sensor_msgs/msg/CompressedImage", ns, jpegs),
+            Stream(CAMERA_INFO_TOPIC, "sensor_msgs/msg/CameraInfo", ns, _rows_to_bytes(info))]
 
 
 def _joined(stream: Stream, log_ns: np.ndarray, payloads: list[bytes]) -> Stream:

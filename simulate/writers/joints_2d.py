@@ -12,7 +12,8 @@ person_id     int64       who it is
 stamp_ns      int64       header stamp of the skeleton message and of its image, ns
 joint         string      one of the 15 joint names, in message order
 u, v          float64     pixel of the *true* joint in the image (x right, y down; the
-                          centre of pixel (0, 0) is (0.5, 0.5)); NaN behind the camera
+                          centre of pixel (0, 0) is (0, 0), as in ROS and OpenCV: the
+                          image's CameraInfo K applied to the joint); NaN behind the camera
 depth_m       float64     the true joint's depth in the camera's optical frame, metres
 visible       bool        the pixel is in the image and shows this person's part the joint
                           belongs to (not hidden by furniture, another person or the

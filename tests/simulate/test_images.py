@@ -33,7 +33,7 @@ from simulate.rgb_render import (
     render_frame,
     room_view,
 )
-from simulate.streams import IMAGE_TOPIC, OPTICAL, SKELETON_TOPIC
+from simulate.streams import CAMERA_INFO_TOPIC, IMAGE_TOPIC, OPTICAL, SKELETON_TOPIC
 from simulate.world import default_world
 
 DATE = dt.date(2026, 12, 7)
@@ -92,6 +92,24 @@ def test_one_image_per_skeleton_frame_with_its_stamp(images_run: tuple) -> None:
         assert _decode(msg).shape == (model.height, model.width, 3)
 
 
+def test_each_image_has_its_camera_info(images_run: tuple) -> None:
+    topics, _ = images_run
+    infos = topics[CAMERA_INFO_TOPIC]
+    assert [s for s, _, _ in infos] == [s for s, _, _ in topics[IMAGE_TOPIC]]
+    model = CameraModel()
+    _, _, info = infos[0]
+    assert (info.width, info.height, info.header.frame_id) == (model.width, model.height,
+                                                               OPTICAL)
+    k = np.array(info.k).reshape(3, 3)
+    assert k[0, 0] == pytest.approx(model.fx) and k[1, 1] == pytest.approx(model.fy)
+    assert (k[0, 2], k[1, 2]) == (model.width / 2 - 0.5, model.height / 2 - 0.5)
+    # K applied to a joint gives the 2D ground truth's pixel.
+    xyz = np.array([0.3, -0.2, 2.5])
+    uvw = k @ xyz
+    expected = model.project(xyz) - 0.5
+    assert uvw[:2] / uvw[2] == pytest.approx(expected)
+
+
 def _raw(path: Path) -> dict[str, list[tuple[int, bytes]]]:
     """(log_ns, serialised message) by topic."""
     out: dict[str, list] = {}
@@ -108,7 +126,7 @@ def test_the_default_day_has_no_images_and_the_same_other_messages(runs: dict[st
     plain, images = _raw(plain_path), _raw(images_path)
     assert IMAGE_TOPIC not in plain
     assert not (runs["plain"] / "ground_truth" / "joints_2d.parquet").exists()
-    assert set(images) - set(plain) == {IMAGE_TOPIC}
+    assert set(images) - set(plain) == {IMAGE_TOPIC, CAMERA_INFO_TOPIC}
     for topic, messages in plain.items():
         assert messages == images[topic], topic
     for name in ("frames.parquet", "annotations.csv", "observations.csv"):
@@ -136,7 +154,8 @@ def _pixels(topics: dict[str, list], columns: dict[str, np.ndarray], rows: np.nd
     out = []
     for r in rows:
         image = _decode(by_stamp[int(columns["stamp_ns"][r])])
-        out.append(image[int(columns[v][r]), int(columns[u][r])].astype(float))
+        col, row = np.floor(np.array([columns[u][r], columns[v][r]]) + 0.5).astype(int)
+        out.append(image[row, col].astype(float))
     return np.array(out)
 
 
@@ -152,8 +171,8 @@ def test_true_hands_and_heads_lie_on_the_persons_skin(images_run: tuple) -> None
 def test_snapped_hands_are_reported_off_the_hand(images_run: tuple) -> None:
     topics, c = images_run
     far = np.hypot(c["reported_u"] - c["u"], c["reported_v"] - c["v"]) > FAR_PX
-    inside = (c["reported_u"] >= 0) & (c["reported_u"] < 640) & (c["reported_v"] >= 0) \
-        & (c["reported_v"] < 480)
+    inside = (c["reported_u"] >= -0.5) & (c["reported_u"] < 639.5) \
+        & (c["reported_v"] >= -0.5) & (c["reported_v"] < 479.5)
     rows = np.flatnonzero(c["snapped"] & c["visible"] & far & inside)
     assert len(rows) >= 10
     rows = rows[:: max(1, len(rows) // 200)]
