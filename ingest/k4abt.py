@@ -23,6 +23,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ingest.errors import IngestError
 from warehouse.tables import JOINT_NAMES
 
 #: ``k4abt_joint_id_t`` without the ``K4ABT_JOINT_`` prefix, by joint number.
@@ -46,7 +47,7 @@ DEFAULT_JOINTS: dict[str, str] = {
 }
 
 
-class JointMapError(ValueError):
+class JointMapError(IngestError):
     """A joint mapping that names a joint that does not exist on either side."""
 
 

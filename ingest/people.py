@@ -11,7 +11,8 @@ never spans a break that an observation would not); a longer break starts a new 
 A track's uuid is the UUID-5 of ``<source>/<recording>/user <N>/<first stamp ns>``: the same
 log gives the same uuids on every ingest, two recordings never share one, and the same
 number after a break is another person. A track that a recorder's file split cuts in two
-becomes two tracks (each file is read alone).
+becomes two tracks here (each file is read alone); the transform stage joins them
+(:mod:`transforms.split_tracks`).
 """
 
 from __future__ import annotations

@@ -142,6 +142,18 @@ def _mask_missing_joints(table: pa.Table) -> pa.Table:
     return table
 
 
+def collected(rows: dict[str, list], name: str) -> pa.Table | None:
+    """Table ``name``'s rows collected so far, whole tables (``rows["_<name>_fast"]``) and
+    row dicts (``rows[name]``) together, in its schema; None when there are none."""
+    schema = TABLES[name].schema
+    parts = [t.cast(schema) for t in rows.get(f"_{name}_fast", [])]
+    if rows.get(name):
+        parts.append(pa.Table.from_pylist(rows[name], schema=schema))
+    if not parts:
+        return None
+    return parts[0] if len(parts) == 1 else pa.concat_tables(parts)
+
+
 def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
            options: IngestOptions, dated: dict[str, pa.Table] | None = None) -> SourceResult:
     """Turn collected rows into tables with their ``date`` column, and the raw_files row.
@@ -166,12 +178,9 @@ def finish(result: SourceResult, rows: dict[str, list], letters: list[dict],
         tables["skeleton_joints"] = joined
     for name in ("tf", "robot_poses", "joint_states", "images", "point_clouds",
                  "object_tracks", "tracker_joints"):
-        schema = TABLES[name].schema
-        parts = [t.cast(schema) for t in rows.get(f"_{name}_fast", [])]
-        if rows.get(name):
-            parts.append(pa.Table.from_pylist(rows[name], schema=schema))
-        if parts:
-            tables[name] = parts[0] if len(parts) == 1 else pa.concat_tables(parts)
+        table = collected(rows, name)
+        if table is not None:
+            tables[name] = table
     if rows.get("_cloud_points"):
         points = pa.concat_tables(rows["_cloud_points"])
         tables["cloud_points"] = points

@@ -14,16 +14,15 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import pyarrow as pa
 import pyarrow.compute as pc
 
 from ingest import azure, openni
 from ingest.k4abt import K4ABT_JOINTS, joint_slots
 from ingest.marker_decoder import MarkerColumns, decode_markers, has_humble_fields
 from ingest.reader import Connection, Payloads
-from ingest.results import IngestOptions, TopicCount
+from ingest.results import IngestOptions, TopicCount, collected
 from ingest.tracker_mapping import TrackerMapping, mapped_rows
-from warehouse.tables import JOINT_NAMES, TABLES
+from warehouse.tables import JOINT_NAMES
 
 Dead = Callable[[list[int], str], None]
 
@@ -123,13 +122,9 @@ def read_mapped(mapping: TrackerMapping, file_id: str, recording: str, connectio
 def take_openni(rows: dict[str, list], recording: str, options: IngestOptions,
                 topics: dict[str, TopicCount]) -> None:
     """Move openni_tracker's joint frames out of a source's tf rows into skeleton rows."""
-    schema = TABLES["tf"].schema
-    parts = [t.cast(schema) for t in rows.get("_tf_fast", [])]
-    if rows.get("tf"):
-        parts.append(pa.Table.from_pylist(rows["tf"], schema=schema))
-    if not parts:
+    tf = collected(rows, "tf")
+    if tf is None:
         return
-    tf = parts[0] if len(parts) == 1 else pa.concat_tables(parts)
     rest, joints = openni.split_tf(tf, recording, _gap_ns(options))
     if joints is None:
         return
