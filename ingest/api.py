@@ -21,8 +21,8 @@ from ingest import convert
 from ingest.azure import MARKER_ARRAY
 from ingest.decode import Decoders, NoDefinitionError
 from ingest.errors import DamagedSourceError, NotALogError
-from ingest.mcap_reader import McapReader
-from ingest.reader import Connection, LogReader, MessageBatch, Payloads
+from ingest.log_readers import open_log
+from ingest.reader import Connection, MessageBatch, Payloads
 from ingest.recordings import recording_key
 from ingest.results import IngestOptions, SourceResult, TopicCount, finish, repeated_text
 from ingest.roles import SKELETON_TYPES, Role, role_of
@@ -46,16 +46,6 @@ _ROW_CONVERTERS: dict[Role, Callable] = {
     Role.JOINT_STATES: convert.joint_state_rows,
     Role.IMAGE: convert.image_rows,
 }
-
-
-def _reader(source: Source) -> LogReader:
-    from ingest.rosbag_reader import RosbagReader
-
-    if source.format is SourceFormat.MCAP:
-        return McapReader(source.path)
-    if source.format in (SourceFormat.ROSBAG1, SourceFormat.ROSBAG2):
-        return RosbagReader(source.path, ros1=source.format is SourceFormat.ROSBAG1)
-    raise NotALogError(source.path, source.reason or f"no reader for {source.format}")
 
 
 def read_source(source: Source, options: IngestOptions, sha256: str | None = None) -> SourceResult:
@@ -83,7 +73,7 @@ def read_source(source: Source, options: IngestOptions, sha256: str | None = Non
 
         return read_annotations_csv(result, options)
     try:
-        reader = _reader(source)
+        reader = open_log(source)
         result.format = reader.format
         grouped: dict[Connection, list[MessageBatch]] = defaultdict(list)
         try:
