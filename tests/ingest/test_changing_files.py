@@ -19,6 +19,7 @@ from mcap.writer import CompressionType
 
 import ingest.mcap_reader
 from ingest.api import read_source
+from ingest.log_readers import open_log
 from ingest.results import IngestOptions
 from ingest.sources import discover
 
@@ -30,7 +31,7 @@ _CHILD = """
 import json, os, shutil, sys
 from pathlib import Path
 import ingest.mcap_reader
-from ingest.api import _reader
+from ingest.log_readers import open_log
 from ingest.errors import DamagedSourceError
 from ingest.sources import discover
 
@@ -39,7 +40,7 @@ ingest.mcap_reader._BLOCK = 512  # small blocks: most of the file is read after 
 [source] = discover([path])
 messages, error = 0, None
 try:
-    for k, batch in enumerate(_reader(source).batches()):
+    for k, batch in enumerate(open_log(source).batches()):
         messages += len(batch.log_times)
         if k == 0:
             if change == "truncate":
@@ -74,10 +75,8 @@ def _write(kind: str, folder: Path) -> tuple[Path, Path]:
 
 
 def _messages_of(path: Path) -> int:
-    from ingest.api import _reader
-
     [source] = discover([path])
-    return sum(len(b.log_times) for b in _reader(source).batches())
+    return sum(len(b.log_times) for b in open_log(source).batches())
 
 
 KINDS = ["mcap-chunked", "mcap-unchunked", "rosbag1", "rosbag2-sqlite3", "rosbag2-mcap"]
