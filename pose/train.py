@@ -1,0 +1,347 @@
+"""``awh pose train``: a :class:`pose.net.HeatmapNet` learned from images with known 2D joints.
+
+Targets are Gaussians of peak 1 centred at the true joint's crop pixel divided by the stride
+(:data:`pose.net.STRIDE`, mmpose's convention), and the loss is their mean squared difference
+from the predicted heatmaps, weighted per joint: 1 where the joint is seen, less where it is
+hidden (its place is still on the body), 0 outside the crop. Each sample's box is jittered in
+scale and position, its light in brightness and contrast, and half the crops are mirrored with
+their left and right joints exchanged, so that a side is read from the person, not from where it
+lies in the crop.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from ingest.msgs.definitions import JOINT_NAMES
+from pose.crops import normalise
+from pose.evaluation import ErrorComparison, compare_errors
+from pose.export import export_model
+from pose.net import INPUT_SIZE, STRIDE, HeatmapNet, parameter_count
+from pose.training_data import PoseSamples, Progress, load_samples
+
+#: Target Gaussian's standard deviation, heatmap pixels.
+SIGMA = 1.5
+#: Jitter of the box: scale factor range, and shift as a share of the box's size.
+SCALE_RANGE = (0.85, 1.15)
+SHIFT = 0.08
+#: Light jitter: contrast factor range and brightness offset (0..255 pixels).
+CONTRAST_RANGE = (0.7, 1.3)
+BRIGHTNESS = 25.0
+#: Loss weight of a joint inside the crop that is hidden.
+HIDDEN_WEIGHT = 0.25
+#: Share of the messages held out for validation (whole tracks).
+VALIDATION_SHARE = 0.1
+LEARNING_RATE = 2e-3
+WARMUP_STEPS = 50
+
+#: Where each joint goes when a crop is mirrored: left and right exchanged.
+FLIP_ORDER = np.array([JOINT_NAMES.index(n.replace("left_", "right_") if n.startswith("left_")
+                                         else n.replace("right_", "left_"))
+                       for n in JOINT_NAMES])
+
+
+@dataclass(frozen=True)
+class TrainingReport:
+    """What ``awh pose train`` did.
+
+    Attributes
+    ----------
+    samples, validation_samples : int
+        Person crops trained on, and held out (whole tracks).
+    epochs : int
+    seconds : float
+        Wall time of the training loop, seconds.
+    final_loss : float
+        Mean loss of the last epoch.
+    parameters : int
+    errors : dict of str to ErrorComparison
+        Held-out 2D errors of the tracker and the model (:func:`pose.evaluation.compare_errors`).
+    model_path, torchscript_path : Path
+    device : str
+    """
+
+    samples: int
+    validation_samples: int
+    epochs: int
+    seconds: float
+    final_loss: float
+    parameters: int
+    errors: dict[str, ErrorComparison]
+    model_path: Path
+    torchscript_path: Path
+    device: str
+
+    @property
+    def validation_px(self) -> float:
+        """The model's mean held-out error over all counted joints, pixels."""
+        return self.errors["all"].model_px
+
+
+def render_targets(uv: np.ndarray, size: tuple[int, int], sigma: float = SIGMA) -> np.ndarray:
+    """Gaussian heatmaps, float32 of shape (n, k, h, w), peak 1 at ``uv`` (heatmap pixels).
+
+    Parameters
+    ----------
+    uv : ndarray of shape (n, k, 2)
+        Joint positions in heatmap pixels (crop pixels / stride); NaN gives an empty map.
+    size : (int, int)
+        (h, w) of the heatmaps.
+    """
+    h, w = size
+    xs = np.arange(w, dtype=np.float32)
+    ys = np.arange(h, dtype=np.float32)
+    gx = np.exp(-(xs - uv[..., :1].astype(np.float32)) ** 2 / (2 * sigma**2))
+    gy = np.exp(-(ys - uv[..., 1:].astype(np.float32)) ** 2 / (2 * sigma**2))
+    maps = gy[..., :, None] * gx[..., None, :]
+    return np.nan_to_num(maps, nan=0.0)
+
+
+def decode_heatmaps(heatmaps: np.ndarray) -> np.ndarray:
+    """Each map's peak, refined to sub-pixel by a parabola through the log of its neighbours.
+
+    Parameters
+    ----------
+    heatmaps : ndarray of shape (n, k, h, w)
+
+    Returns
+    -------
+    ndarray of float64, shape (n, k, 2)
+        (x, y) heatmap pixels.
+    """
+    n, k, h, w = heatmaps.shape
+    flat = heatmaps.reshape(n, k, -1)
+    peak = flat.argmax(axis=-1)
+    y, x = np.divmod(peak, w)
+    logs = np.log(np.maximum(heatmaps, 1e-6)).astype(np.float64)
+    ni, ki = np.meshgrid(np.arange(n), np.arange(k), indexing="ij")
+
+    def offset(lo: np.ndarray, mid: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        curve = lo - 2 * mid + hi
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where(curve < 0, 0.5 * (lo - hi) / curve, 0.0)
+        return np.clip(step, -0.5, 0.5)
+
+    xl, xr = np.clip(x - 1, 0, w - 1), np.clip(x + 1, 0, w - 1)
+    yu, yd = np.clip(y - 1, 0, h - 1), np.clip(y + 1, 0, h - 1)
+    mid = logs[ni, ki, y, x]
+    dx = offset(logs[ni, ki, y, xl], mid, logs[ni, ki, y, xr])
+    dy = offset(logs[ni, ki, yu, x], mid, logs[ni, ki, yd, x])
+    return np.stack([x + dx, y + dy], axis=-1)
+
+
+def to_image_pixels(crop_uv: np.ndarray, to_image: np.ndarray) -> np.ndarray:
+    """Crop pixels (n, k, 2) to image pixels with each crop's affine (n, 2, 3)."""
+    return np.einsum("nij,nkj->nki", to_image[:, :, :2], crop_uv) + to_image[:, None, :, 2]
+
+
+def _to_crop(uv: np.ndarray, to_image: np.ndarray) -> np.ndarray:
+    a = np.linalg.inv(to_image[:, :, :2])
+    return np.einsum("nij,nkj->nki", a, uv - to_image[:, None, :, 2])
+
+
+def make_batch(samples: PoseSamples, index: np.ndarray, rng: np.random.Generator | None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Model inputs, targets and joint weights of ``samples[index]``.
+
+    Parameters
+    ----------
+    samples : PoseSamples
+    index : ndarray of int, shape (b,)
+    rng : numpy Generator, optional
+        Draws the augmentation; None: the inference crop as it is.
+
+    Returns
+    -------
+    inputs : ndarray of float32, shape (b, 3, H, W)
+    targets : ndarray of float32, shape (b, 15, H / 4, W / 4)
+    weights : ndarray of float32, shape (b, 15)
+    """
+    (height, width), (mh, mw) = samples.input_size, samples.margin
+    b = len(index)
+    uv = _to_crop(samples.true_uv[index], samples.to_image[index])
+    centre = np.array([(width - 1) / 2.0, (height - 1) / 2.0])
+    if rng is None:
+        scale, shift, flip = np.ones(b), np.zeros((b, 2)), np.zeros(b, bool)
+    else:
+        scale = rng.uniform(*SCALE_RANGE, b)
+        shift = rng.uniform(-SHIFT, SHIFT, (b, 2)) * np.array([width, height])
+        flip = rng.random(b) < 0.5
+    crops = np.empty((b, height, width, 3), np.uint8)
+    for i, k in enumerate(index.tolist()):
+        sx = -scale[i] if flip[i] else scale[i]
+        # Training crop pixel q -> stored crop pixel: centre + scale * (q - centre) + shift,
+        # mirrored in x, then moved by the margin.
+        m = np.array([[sx, 0.0, centre[0] * (1 - sx) + shift[i, 0] + mw],
+                      [0.0, scale[i], centre[1] * (1 - scale[i]) + shift[i, 1] + mh]])
+        cv2.warpAffine(samples.crops[k], m, (width, height), dst=crops[i],
+                       flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                       borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0))
+    q = (uv - centre - shift[:, None, :]) / scale[:, None, None] + centre
+    q[flip, :, 0] = width - 1 - q[flip, :, 0]
+    visible, inside = samples.visible[index].copy(), samples.inside[index].copy()
+    q[flip], visible[flip], inside[flip] = (q[flip][:, FLIP_ORDER], visible[flip][:, FLIP_ORDER],
+                                            inside[flip][:, FLIP_ORDER])
+    with np.errstate(invalid="ignore"):
+        in_crop = inside & (q[..., 0] > -0.5) & (q[..., 0] < width - 0.5) \
+            & (q[..., 1] > -0.5) & (q[..., 1] < height - 0.5)
+    weights = np.where(in_crop, np.where(visible, 1.0, HIDDEN_WEIGHT), 0.0).astype(np.float32)
+    targets = render_targets(np.where(in_crop[..., None], q / STRIDE, np.nan),
+                             (height // STRIDE, width // STRIDE))
+    pixels = crops.astype(np.float32)
+    if rng is not None:
+        contrast = rng.uniform(*CONTRAST_RANGE, (b, 1, 1, 1)).astype(np.float32)
+        brightness = rng.uniform(-BRIGHTNESS, BRIGHTNESS, (b, 1, 1, 1)).astype(np.float32)
+        mean = pixels.mean(axis=(1, 2, 3), keepdims=True)
+        pixels = np.clip((pixels - mean) * contrast + mean + brightness, 0, 255)
+    return normalise(pixels), targets, weights
+
+
+def split_by_track(track: np.ndarray, share: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (train, held out): whole tracks held out until ``share`` of the samples are.
+
+    With a single track the samples themselves are split (every tenth held out).
+    """
+    tracks = np.unique(track)
+    if len(tracks) < 2:
+        held = np.arange(len(track)) % max(round(1 / share), 2) == 0
+        return np.flatnonzero(~held), np.flatnonzero(held)
+    order = np.random.default_rng(seed).permutation(tracks)
+    counts = np.array([(track == t).sum() for t in order])
+    chosen = order[: max(int(np.searchsorted(np.cumsum(counts), share * len(track))), 0) + 1]
+    held = np.isin(track, chosen)
+    return np.flatnonzero(~held), np.flatnonzero(held)
+
+
+def resolve_device(device: str) -> torch.device:
+    """``auto`` (CUDA when present), ``cpu`` or ``cuda``."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
+
+
+def fit_heatmap_net(samples: PoseSamples, *, epochs: int, seed: int, batch_size: int = 32,
+                    width: int = 12, device: str = "auto", progress: Progress | None = None
+                    ) -> tuple[HeatmapNet, float]:
+    """Train a fresh :class:`HeatmapNet` on ``samples``; the same seed gives the same weights.
+
+    Returns
+    -------
+    model : HeatmapNet
+        In eval mode, on the CPU.
+    final_loss : float
+        Mean loss of the last epoch.
+    """
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    target = resolve_device(device)
+    model = HeatmapNet(width).to(target)
+    optimiser = torch.optim.Adam(model.parameters(), lr=LEARNING_RATE)
+    steps_per_epoch = math.ceil(len(samples) / batch_size)
+    total = max(epochs * steps_per_epoch, 1)
+
+    def rate(step: int) -> float:  # linear warm-up, then cosine down to zero
+        if step < WARMUP_STEPS:
+            return (step + 1) / WARMUP_STEPS
+        return 0.5 * (1 + math.cos(math.pi * (step - WARMUP_STEPS)
+                                   / max(total - WARMUP_STEPS, 1)))
+
+    schedule = torch.optim.lr_scheduler.LambdaLR(optimiser, rate)
+    deterministic = torch.are_deterministic_algorithms_enabled()
+    torch.use_deterministic_algorithms(True, warn_only=True)
+    loss_mean = float("nan")
+    try:
+        model.train()
+        for epoch in range(epochs):
+            started, losses = time.monotonic(), []
+            order = rng.permutation(len(samples))
+            for first in range(0, len(order), batch_size):
+                inputs, targets, weights = make_batch(samples, order[first:first + batch_size],
+                                                      rng)
+                x = torch.from_numpy(inputs).to(target)
+                y = torch.from_numpy(targets).to(target)
+                w = torch.from_numpy(weights).to(target)
+                loss = (w[:, :, None, None] * (model(x) - y) ** 2).mean()
+                optimiser.zero_grad(set_to_none=True)
+                loss.backward()
+                optimiser.step()
+                schedule.step()
+                losses.append(float(loss.detach()))
+            loss_mean = float(np.mean(losses))
+            if progress is not None:
+                progress(f"epoch {epoch + 1}/{epochs}: loss {loss_mean * 1e3:.3f}e-3, "
+                         f"{time.monotonic() - started:.0f} s")
+    finally:
+        torch.use_deterministic_algorithms(deterministic)
+    return model.cpu().eval(), loss_mean
+
+
+def predict_image_uv(model: torch.nn.Module, samples: PoseSamples, batch_size: int = 64
+                     ) -> np.ndarray:
+    """The model's joints for each sample's inference crop, image pixels (n, 15, 2)."""
+    out = []
+    model.eval()
+    with torch.no_grad():
+        for first in range(0, len(samples), batch_size):
+            index = np.arange(first, min(first + batch_size, len(samples)))
+            inputs, _, _ = make_batch(samples, index, None)
+            out.append(decode_heatmaps(model(torch.from_numpy(inputs)).numpy()) * STRIDE)
+    crop_uv = np.concatenate(out) if out else np.zeros((0, len(JOINT_NAMES), 2))
+    return to_image_pixels(crop_uv, samples.to_image)
+
+
+def evaluate(model: torch.nn.Module, samples: PoseSamples) -> dict[str, ErrorComparison]:
+    """Tracker against model on ``samples`` (:func:`pose.evaluation.compare_errors`)."""
+    return compare_errors(samples.reported_uv, predict_image_uv(model, samples),
+                          samples.true_uv, samples.inside, samples.visible, samples.snapped,
+                          samples.swapped)
+
+
+def train_pose_model(dirs: list[Path], out: Path, *, epochs: int = 8, seed: int = 0,
+                     input_size: tuple[int, int] = INPUT_SIZE, batch_size: int = 32,
+                     max_samples: int | None = None, width: int = 12, device: str = "auto",
+                     progress: Progress | None = None) -> TrainingReport:
+    """Read the simulator folders, train, hold out whole tracks, export ONNX and TorchScript.
+
+    Parameters
+    ----------
+    dirs : list of Path
+        Simulator output folders (:mod:`pose.training_data`).
+    out : Path
+        The ONNX file to write; the TorchScript goes beside it with suffix ``.pt``.
+    epochs, seed, batch_size : int
+    input_size : (int, int)
+        Crop (H, W), pixels; multiples of 32.
+    max_samples : int, optional
+        Messages drawn at random before reading (None: all).
+    width : int
+        :class:`HeatmapNet` width.
+    device : str
+        ``auto``, ``cpu`` or ``cuda``.
+    progress : callable of str, optional
+
+    Returns
+    -------
+    TrainingReport
+    """
+    samples = load_samples(dirs, input_size, max_samples, seed, progress)
+    train_index, held_index = split_by_track(samples.track, VALIDATION_SHARE, seed)
+    train, held = samples.subset(train_index), samples.subset(held_index)
+    if progress is not None:
+        progress(f"training on {len(train)} crops, {len(held)} held out")
+    started = time.monotonic()
+    model, final_loss = fit_heatmap_net(train, epochs=epochs, seed=seed, batch_size=batch_size,
+                                        width=width, device=device, progress=progress)
+    seconds = time.monotonic() - started
+    errors = evaluate(model, held)
+    onnx_path, script_path = export_model(model, out, input_size)
+    return TrainingReport(len(train), len(held), epochs, seconds, final_loss,
+                          parameter_count(model), errors, onnx_path, script_path,
+                          str(resolve_device(device)))
