@@ -197,7 +197,7 @@ def render_recording(day: DayResult, rec: RobotRecording, world: World,
         bodies = np.stack([day.people[i].joints[rows[i, k]] for i in slots]) if len(slots) \
             else np.zeros((0, len(J), 3))
         pal = np.stack([colours[day.people[i].person_id] for i in slots]) if len(slots) \
-            else np.zeros((0, 4, 3), np.float32)
+            else np.zeros((0, 5, 3), np.float32)
         image = render_frame(room_view(world, camera, model), camera, model, bodies, pal,
                              float(light_gain(f * day.log_period)))
         jpegs.append(encode_jpeg(image.rgb, JPEG_QUALITY))

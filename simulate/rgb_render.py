@@ -3,7 +3,8 @@
 The room is ray-cast once per camera pose (:func:`room_view`: every pixel's first box, in the
 box's flat colour, shaded by how its face turns to the light and by distance); per frame the
 room is scaled by the light of that moment (:func:`light_gain`) and each person is drawn over
-it from their *true* joints as shaded limbs, a torso and a head, at the joints' depths, where
+it from their *true* joints as shaded limbs, a torso and a head (a face in front, hair behind:
+:data:`HEAD_DISCS`), at the joints' depths, where
 nearer than the room (:func:`render_frame`). Alongside the colours a frame carries which person
 and which body part each pixel shows, so that 2D ground truth can say whether a joint is seen.
 
@@ -26,7 +27,7 @@ from simulate.world import World
 #: Body-part codes of :attr:`Frame.part` (0: the room).
 ROOM, HEAD, TORSO, LEFT_ARM, RIGHT_ARM, LEFT_HAND, RIGHT_HAND, LEFT_LEG, RIGHT_LEG = range(9)
 #: Clothing roles of a person's palette (:func:`person_palette`).
-SKIN, SHIRT, TROUSERS, SHOES = range(4)
+SKIN, SHIRT, TROUSERS, SHOES, HAIR = range(5)
 #: Limbs as (joint, joint, radius in metres, part, clothing role).
 LIMBS = (
     ("neck", "head", 0.05, HEAD, SKIN),
@@ -39,16 +40,24 @@ LIMBS = (
     ("right_hip", "right_knee", 0.07, RIGHT_LEG, TROUSERS),
     ("right_knee", "right_foot", 0.055, RIGHT_LEG, TROUSERS),
 )
-#: Discs as (joint, radius in metres, part, clothing role, depth bias in metres): hands, feet
-#: and the head. The bias draws a disc over the limb it ends (whose mean depth may be nearer)
-#: while a trunk in front still hides it.
+#: Discs as (joint, radius in metres, part, clothing role, depth bias in metres): hands and
+#: feet. The bias draws a disc over the limb it ends (whose mean depth may be nearer) while a
+#: trunk in front still hides it.
 DISCS = (
     ("left_hand", 0.05, LEFT_HAND, SKIN, 0.06),
     ("right_hand", 0.05, RIGHT_HAND, SKIN, 0.06),
     ("left_foot", 0.06, LEFT_LEG, SHOES, 0.04),
     ("right_foot", 0.06, RIGHT_LEG, SHOES, 0.04),
-    ("head", 0.11, HEAD, SKIN, 0.06),
 )
+#: The head as two discs about the head joint, (forward, up offset in metres, radius, role):
+#: hair over the back and the crown, the face in front. Seen from behind the hair hides the
+#: face; from the front the face shows under a rim of hair; from the side the face is to one
+#: side. That is how an image tells a person facing the camera from one facing away (whose
+#: left is then on the image's left), which a depth tracker gets wrong.
+HEAD_DISCS = ((-0.035, 0.02, 0.105, HAIR), (0.03, -0.01, 0.08, SKIN))
+_HEAD_BIAS = 0.06
+_HAIR_TONES = np.array([[25, 20, 18], [60, 40, 25], [110, 75, 40], [190, 160, 110],
+                        [150, 150, 150]], np.float32)
 TORSO_CORNERS = ("left_shoulder", "right_shoulder", "right_hip", "left_hip")
 _SKIN_TONES = np.array([[236, 188, 160], [214, 160, 120], [170, 120, 85], [120, 80, 55],
                         [90, 60, 40]], np.float32)
@@ -159,7 +168,7 @@ def light_gain(t_s: float | np.ndarray) -> float | np.ndarray:
 
 
 def person_palette(rng: np.random.Generator) -> np.ndarray:
-    """A person's colours (skin, shirt, trousers, shoes), float32 RGB of shape (4, 3)."""
+    """A person's colours (skin, shirt, trousers, shoes, hair), float32 RGB of shape (5, 3)."""
     skin = _SKIN_TONES[rng.integers(len(_SKIN_TONES))]
     # Clothes: any hue, rather saturated for shirts, dark for trousers and shoes.
     hsv = np.array([[[rng.integers(0, 180), rng.integers(90, 230), rng.integers(90, 230)],
@@ -167,7 +176,23 @@ def person_palette(rng: np.random.Generator) -> np.ndarray:
                    np.uint8)
     shirt, trousers = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)[0].astype(np.float32)
     shoes = np.full(3, 35.0 + rng.integers(0, 30), np.float32)
-    return np.stack([skin, shirt, trousers, shoes])
+    hair = _HAIR_TONES[rng.integers(len(_HAIR_TONES))]
+    return np.stack([skin, shirt, trousers, shoes, hair])
+
+
+def head_points(cam: np.ndarray) -> np.ndarray:
+    """Centres of :data:`HEAD_DISCS` for optical-frame joints ``cam`` (15, 3): shape (2, 3).
+
+    Forward is the shoulders' left-to-right line crossed with the trunk's up (a rotation keeps
+    cross products, so this holds in any frame the joints are in).
+    """
+    left = cam[J["left_shoulder"]] - cam[J["right_shoulder"]]
+    up = cam[J["neck"]] - cam[J["torso"]]
+    forward = np.cross(left, up)
+    forward /= max(float(np.linalg.norm(forward)), 1e-9)
+    up = up / max(float(np.linalg.norm(up)), 1e-9)
+    head = cam[J["head"]]
+    return np.stack([head + f * forward + u * up for f, u, _, _ in HEAD_DISCS])
 
 
 def _colour(base: tuple[float, float, float], shade: float) -> tuple[float, float, float]:
@@ -182,6 +207,7 @@ def _draw_person(frame: Frame, depth: np.ndarray, model: CameraModel, cam: np.nd
     shading of a cylinder lit from above."""
     if cam[J["torso"], 2] < _NEAR_Z or not np.isfinite(cam).all():
         return
+    cam = np.vstack([cam, head_points(cam)])  # rows 15, 16: the hair's and the face's centres
     uv = model.project(cam) - 0.5  # OpenCV draws at integer pixel centres
     z = cam[:, 2]
     reach = 0.15 * model.fx / max(float(z.min()), _NEAR_Z)
@@ -203,6 +229,9 @@ def _draw_person(frame: Frame, depth: np.ndarray, model: CameraModel, cam: np.nd
         parts.append((float(z[[J[a], J[b]]].mean()), "line", (J[a], J[b]), radius, part, role))
     for joint, radius, part, role, bias in DISCS:
         parts.append((float(z[J[joint]]) - bias, "disc", (J[joint],), radius, part, role))
+    for k, (_, _, radius, role) in enumerate(HEAD_DISCS):
+        row = len(J) + k
+        parts.append((float(z[row]) - _HEAD_BIAS, "disc", (row,), radius, HEAD, role))
     corners = [J[n] for n in TORSO_CORNERS]
     parts.append((float(z[corners].mean()) + 0.02, "torso", tuple(corners), 0.0, TORSO, SHIRT))
     for d, kind, joints, radius, part, role in sorted(parts, key=lambda p: -p[0]):
@@ -251,7 +280,7 @@ def render_frame(room: Room, camera: CameraPose, model: CameraModel, people: np.
     model : CameraModel
     people : ndarray of shape (p, 15, 3)
         True map positions of everyone in the room, metres (``JOINT_NAMES`` order).
-    palettes : ndarray of float32, shape (p, 4, 3)
+    palettes : ndarray of float32, shape (p, 5, 3)
         Their colours (:func:`person_palette`).
     gain : float
         Light level (:func:`light_gain`).

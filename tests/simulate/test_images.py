@@ -24,6 +24,7 @@ from simulate.day import DayResult, simulate_day
 from simulate.errors import SimulationParamsError
 from simulate.geometry import CameraModel
 from simulate.rgb_render import (
+    HAIR,
     LEFT_HAND,
     RIGHT_HAND,
     ROOM,
@@ -134,10 +135,12 @@ def test_the_default_day_has_no_images_and_the_same_other_messages(runs: dict[st
         assert a == (runs["images"] / "ground_truth" / name).read_bytes(), name
 
 
-def _expected_skin(columns: dict[str, np.ndarray], rows: np.ndarray) -> np.ndarray:
-    """The drawn skin colour of each row's person at full shade, RGB (rows, 3)."""
+def _expected_skin(columns: dict[str, np.ndarray], rows: np.ndarray, role: int = SKIN
+                   ) -> np.ndarray:
+    """The drawn colour (skin, or another palette ``role``) of each row's person at full shade,
+    RGB (rows, 3)."""
     ids = columns["person_id"][rows]
-    skin = {i: p[SKIN] for i, p in palettes(SEED, DATE, sorted(set(ids.tolist()))).items()}
+    skin = {i: p[role] for i, p in palettes(SEED, DATE, sorted(set(ids.tolist()))).items()}
     gain = light_gain((columns["stamp_ns"][rows] - midnight_ns(DATE, "UTC")) / 1e9)
     return np.stack([skin[int(i)] for i in ids]) * gain[:, None]
 
@@ -159,13 +162,29 @@ def _pixels(topics: dict[str, list], columns: dict[str, np.ndarray], rows: np.nd
     return np.array(out)
 
 
-def test_true_hands_and_heads_lie_on_the_persons_skin(images_run: tuple) -> None:
+def test_true_hands_lie_on_the_persons_skin_and_heads_on_skin_or_hair(images_run: tuple
+                                                                      ) -> None:
     topics, c = images_run
     joint = c["joint"]
-    rows = np.flatnonzero(np.isin(joint, ["head", "left_hand", "right_hand"]) & c["visible"])
-    rows = rows[:: max(1, len(rows) // 300)]
-    hits = _on_skin(_pixels(topics, c, rows, "u", "v"), _expected_skin(c, rows))
-    assert hits.mean() > 0.95
+    for names in (["left_hand", "right_hand"], ["head"]):
+        rows = np.flatnonzero(np.isin(joint, names) & c["visible"])
+        rows = rows[:: max(1, len(rows) // 300)]
+        pixels = _pixels(topics, c, rows, "u", "v")
+        hits = _on_skin(pixels, _expected_skin(c, rows))
+        if names == ["head"]:
+            hits |= _on_skin(pixels, _expected_skin(c, rows, HAIR))
+        assert hits.mean() > 0.95, names
+
+
+def test_a_person_facing_away_shows_hair_where_the_face_would_be(images_run: tuple) -> None:
+    # The tracker swaps left and right while a person faces away: those frames' heads are hair.
+    topics, c = images_run
+    rows = np.flatnonzero((c["joint"] == "head") & c["visible"] & c["swapped"])
+    rows = rows[:: max(1, len(rows) // 200)]
+    pixels = _pixels(topics, c, rows, "u", "v")
+    hair = _on_skin(pixels, _expected_skin(c, rows, HAIR))
+    face = _on_skin(pixels, _expected_skin(c, rows))
+    assert hair.mean() > 0.8 and face.mean() < 0.2
 
 
 def test_snapped_hands_are_reported_off_the_hand(images_run: tuple) -> None:
