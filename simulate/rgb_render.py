@@ -4,9 +4,9 @@ The room is ray-cast once per camera pose (:func:`room_view`: every pixel's firs
 box's flat colour, shaded by how its face turns to the light and by distance); per frame the
 room is scaled by the light of that moment (:func:`light_gain`) and each person is drawn over
 it from their *true* joints as shaded limbs, a torso and a head (a face in front, hair behind:
-:data:`HEAD_DISCS`), at the joints' depths, where
-nearer than the room (:func:`render_frame`). Alongside the colours a frame carries which person
-and which body part each pixel shows, so that 2D ground truth can say whether a joint is seen.
+:data:`HEAD_DISCS`), at the joints' depths, where nearer than the room (:func:`render_frame`).
+Alongside the colours a frame carries which person and which body part each pixel shows, so
+that 2D ground truth can say whether a joint is seen.
 
 Pixel (u, v) has its centre at (u + 0.5, v + 0.5) in :meth:`CameraModel.project`'s
 coordinates; images are (height, width) = (480, 640) for the default camera model.
