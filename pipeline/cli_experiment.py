@@ -55,8 +55,9 @@ def seeds_option(command: Callable[..., None]) -> Callable[..., None]:
 
 @click.group()
 def experiment() -> None:
-    """The paper's experiments: exp1 (Table 1), exp2a, exp2b, exp3 (Table 3), sensitivity
-    (Table 2), and vbstudy (the settings of Table 3's online VB)."""
+    """The paper's experiments: exp1 (Table 1), refined (Table 1 on refined joints), exp2a,
+    exp2b, exp3 (Table 3), sensitivity (Table 2), and vbstudy (the settings of Table 3's
+    online VB)."""
 
 
 @experiment.command("exp1")
@@ -87,6 +88,24 @@ def exp1(state, objects: str | None, config_name: str | None, seeds: tuple[int, 
         result = run_exp1(run, config, objects, executor_spec(executor_kind, workers, scheduler),
                           seeds=seeds, named=named)
     _echo_lines(exp1_lines(result))
+
+
+@experiment.command("refined")
+@seeds_option
+@executor_options
+@click.pass_obj
+def refined(state, seeds: tuple[int, ...] | None, workers: int, executor_kind: str,
+            scheduler: str | None) -> None:
+    """Table 1 on the tracker's joints beside Table 1 on the refined joints (`awh refine`)."""
+    from pipeline.experiments.joints import run_exp1_joints
+    from pipeline.experiments.report import joints_lines
+    from pipeline.workspace import stage_run
+
+    warehouse, config = _open(state)
+    with stage_run(warehouse, "experiment_refined") as run:
+        result = run_exp1_joints(run, config, executor_spec(executor_kind, workers, scheduler),
+                                 seeds=seeds)
+    _echo_lines(joints_lines(result))
 
 
 @experiment.command("exp2a")

@@ -11,8 +11,9 @@ variant of it in one task, so its poses travel once); nothing is written to the 
 from __future__ import annotations
 
 import dataclasses
+import datetime as dt
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -146,8 +147,22 @@ def _object_tracks(rows: pa.Table, n_frames: int) -> dict[str, NDArray[np.float6
     return tracks
 
 
-def _tasks(warehouse: Warehouse, documents: pa.Table, variants: Sequence[Variant]
-           ) -> list[ClipTask]:
+PoseArrays = dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]
+"""Per observation id its (T, 15, 3) camera and map joints, metres, NaN where missing."""
+PosesOf = Callable[[dt.date, pa.Array], PoseArrays]
+"""The poses of a date's observations (the ids given), as arrays."""
+
+
+def stored_poses(warehouse: Warehouse) -> PosesOf:
+    """The poses of the ``poses`` partitions: those the transform stage encoded."""
+    def poses_of(day: dt.date, wanted: pa.Array) -> PoseArrays:
+        poses = warehouse.read_partition("poses", day)
+        return _pose_arrays(poses.filter(pc.is_in(poses["obs_id"], value_set=wanted)))
+    return poses_of
+
+
+def _tasks(warehouse: Warehouse, documents: pa.Table, variants: Sequence[Variant],
+           poses_of: PosesOf) -> list[ClipTask]:
     encodable = [(v.qsr, v.paths, v.objects) for v in variants]
     sources = sorted({v.objects for v in variants})
     tasks = []
@@ -161,9 +176,7 @@ def _tasks(warehouse: Warehouse, documents: pa.Table, variants: Sequence[Variant
                                     for r in row["frame_ranges"]]).astype(np.int64)
             by_obs.setdefault(row["obs_id"], []).append((row["doc_id"], index))
         wanted = pa.array(sorted(by_obs), pa.string())
-        poses = warehouse.read_partition("poses", day)
-        poses = poses.filter(pc.is_in(poses["obs_id"], value_set=wanted))
-        arrays = _pose_arrays(poses)
+        arrays = poses_of(day, wanted)
         moving = warehouse.read_partition("object_poses", day)
         moving = moving.filter(pc.is_in(moving["obs_id"], value_set=wanted))
         for obs_id in sorted(by_obs):
@@ -178,9 +191,11 @@ def _tasks(warehouse: Warehouse, documents: pa.Table, variants: Sequence[Variant
 
 
 def encode_clips(warehouse: Warehouse, documents: pa.Table, variants: Sequence[Variant],
-                 executor: ExecutorSpec | None = None) -> list[Corpus]:
-    """Each variant's (unfiltered) corpus of the clip ``documents``, encoded in memory."""
-    tasks = _tasks(warehouse, documents, variants)
+                 executor: ExecutorSpec | None = None, poses_of: PosesOf | None = None
+                 ) -> list[Corpus]:
+    """Each variant's (unfiltered) corpus of the clip ``documents``, encoded in memory from
+    ``poses_of`` (default: :func:`stored_poses`)."""
+    tasks = _tasks(warehouse, documents, variants, poses_of or stored_poses(warehouse))
     bags: list[list[tuple[str, NDArray, NDArray]]] = [[] for _ in variants]
     with StageProgress("encode clips", len(tasks), "observations") as progress, \
             open_executor(executor or ExecutorSpec(workers=1), tasks=len(tasks)) as pool:

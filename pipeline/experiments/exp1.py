@@ -103,18 +103,26 @@ def run_exp1(run: StageRun, config: Config, objects: str | None = None,
     source = objects or config.objects.source
     documents, full = clip_corpus(run.warehouse, config, objects, executor, stored=stored,
                                   name=name)
+    extra: dict[str, Any] = {"objects": source, "low_pass": config.models.low_pass_min_docs}
+    if name:
+        extra["config"] = name
+    return fit_table(run, config, documents, full, f"exp1_{name}" if name else "exp1", extra,
+                     chosen, source, name)
+
+
+def fit_table(run: StageRun, config: Config, documents: pa.Table, full: Corpus,
+              experiment: str, extra: dict[str, Any], chosen: tuple[int, ...], source: str,
+              name: str | None = None) -> Exp1Result:
+    """Table 1's methods on one clip corpus (low-pass filtered here), stored as ``experiment``
+    runs with ``extra`` in their parameters."""
     corpus, _ = low_pass(full, min_documents=config.models.low_pass_min_docs)
     labels = clip_labels(documents, corpus)
     n_labels = len(np.unique(labels))
     check_corpus("clip", corpus, n_labels)
     settings = FitSettings.from_config(config, n_labels, held_out=HELD_OUT)
     rows, results, run_ids = RunRows(), {}, {}
-    extra = {"objects": source, "low_pass": config.models.low_pass_min_docs}
-    experiment = f"exp1_{name}" if name else "exp1"
-    if name:
-        extra["config"] = name
     fits = sum(1 if m in DETERMINISTIC else len(chosen) for m in METHODS)
-    with StageProgress("exp1", fits, "fits") as progress:
+    with StageProgress(experiment, fits, "fits") as progress:
         for method in METHODS:
             results[method] = fit_seeds(method, corpus, labels, settings, chosen)
             run_ids[method] = tuple(rows.add(experiment, r, corpus, extra, seeds=chosen)

@@ -15,6 +15,7 @@ from pipeline.config import TRACKED, Config
 from pipeline.experiments.core import METHODS
 from pipeline.experiments.exp1 import Exp1Result
 from pipeline.experiments.exp2 import Exp2aResult, Exp2bResult
+from pipeline.experiments.joints import JointsResult
 from pipeline.experiments.paper import (
     PAPER_CAD120_CODEBOOK,
     PAPER_EXP2A,
@@ -247,3 +248,28 @@ def vb_study_lines(result: VBStudyResult) -> list[str]:
                      f"{metric_values(runs, 'perplexity').text(1):>16}  "
                      f"{point.changes(result.configured)}")
     return _with_seeds(lines, result.seeds, with_lsa=False)
+
+
+def joints_lines(result: JointsResult) -> list[str]:
+    """Table 1 on the tracker's joints beside Table 1 on the refined joints."""
+    tracker, refined = result.results["tracker"], result.results["refined"]
+    width = 16 if len(tracker.seeds) < 2 else 20
+    lines = [f"experiment 1 on the tracker's joints and on the refined joints: "
+             f"{tracker.n_documents} clip documents, {tracker.n_labels} labels, "
+             f"{tracker.objects} key objects; codebook {tracker.codebook:,} / {refined.codebook:,}"
+             f" codewords, {tracker.vocabulary:,} / {refined.vocabulary:,} after the low-pass "
+             f"filter; stored under {tracker.date}",
+             f"  the {result.encoded_in_memory} joints' clips encoded in memory; cells: tracker"
+             " | refined",
+             f"  {'metric':<14}" + "".join(f"{TITLES[m]:>{2 * width + 3}}" for m in METHODS)]
+    for metric in ("v_measure", "homogeneity", "completeness", "nmi", "accuracy"):
+        cells = []
+        for method in METHODS:
+            if metric == "accuracy" and method == "random":
+                cells.append(f"{'-':>{2 * width + 3}}")
+                continue
+            pair = [metric_values(r.results[method], metric) for r in (tracker, refined)]
+            text = " | ".join(v.text(digits=2) if v.n else "-" for v in pair)
+            cells.append(f"{text:>{2 * width + 3}}")
+        lines.append(f"  {metric:<14}" + "".join(cells))
+    return _with_seeds(lines, tracker.seeds)
