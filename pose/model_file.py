@@ -1,0 +1,475 @@
+"""Pose model files: what users bring (ONNX or TorchScript), checked at load and run in batches.
+
+The contract a model file meets (``awh pose train`` exports to it; most mmpose and RTMPose
+ONNX exports meet it as they are):
+
+- **Input**: one float32 tensor (N, 3, H, W), RGB, normalised ``(pixel - mean) / std`` per
+  channel with mmpose's ``mean`` :data:`MEAN` and ``std`` :data:`STD` unless the metadata says
+  otherwise. H and W are fixed: an ONNX input declares them; a TorchScript module does not, so
+  its ``input_size`` comes from its metadata or the caller. N may be dynamic or fixed; a fixed N
+  is run in batches of exactly N, the last padded with zeros.
+- **Outputs**: one tensor (N, K, h, w), heatmaps decoded as
+  :func:`pose.decode.decode_heatmaps` says; or two, SimCC x (N, K, Wx) and y (N, K, Hy),
+  ``Wx / W == Hy / H`` the split ratio (:func:`pose.decode.decode_simcc`). K is the joint set's
+  size.
+- **Metadata**, all optional, JSON values: ``joint_set`` (a name of
+  :data:`pose.joint_sets.JOINT_SETS`; else the set is found by K), ``input_size`` ([H, W]),
+  ``mean`` and ``std`` (3 numbers, RGB order), ``output`` ("heatmap" or "simcc", checked against
+  the outputs). ONNX keeps each in ``metadata_props`` under ``awh.<key>``, its value a JSON
+  string (a bare joint-set name is taken as it is). TorchScript keeps one JSON object in the
+  archive's extra file ``awh.json``: ``torch.jit.save(m, f, _extra_files={"awh.json": ...})``.
+
+The format is told by the content, not the name: a TorchScript archive is a zip with
+``constants.pkl`` and ``code/``; an ONNX model is a protobuf with a graph. Every load runs a
+zero batch through the model so that the outputs are checked as they come, not as declared.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import zipfile
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from pose.decode import decode_heatmaps, decode_simcc
+from pose.errors import ModelFileError, PoseError
+from pose.joint_sets import JointSet, joint_set_for
+
+__all__ = ["DEVICES", "MEAN", "METADATA_FILE", "STD", "PoseModel", "load_model"]
+
+logger = logging.getLogger(__name__)
+
+MEAN = (123.675, 116.28, 103.53)
+"""mmpose's (and RTMPose's) RGB channel means, in 0..255 pixel values."""
+
+STD = (58.395, 57.12, 57.375)
+"""mmpose's RGB channel standard deviations, in 0..255 pixel values."""
+
+METADATA_FILE = "awh.json"
+"""The TorchScript archive's extra file that holds the metadata."""
+
+DEVICES = ("auto", "cpu", "cuda")
+"""Where a model runs; "auto" is CUDA when the runtime has it, else the CPU."""
+
+_METADATA_KEYS = ("joint_set", "input_size", "mean", "std", "output")
+_NOT_A_MODEL = (
+    "neither an ONNX model nor a TorchScript archive; train one with `awh pose train` "
+    "or export yours to ONNX"
+)
+
+# A chunk of the batch, float32 (n, 3, H, W), to the model's outputs as arrays.
+Runner = Callable[[NDArray[np.float32]], tuple[NDArray[np.float32], ...]]
+
+
+class PoseModel:
+    """A loaded pose model: runs normalised crops and decodes joints in crop pixels.
+
+    Attributes
+    ----------
+    path : Path
+    format : {"onnx", "torchscript"}
+    input_size : (int, int)
+        (H, W), pixels.
+    kind : {"heatmap", "simcc"}
+    joint_set : JointSet
+        The K outputs' joints.
+    mean, std : ndarray of shape (3,)
+        RGB normalisation, 0..255 pixel values.
+    device : {"cpu", "cuda"}
+        Where it runs.
+    batch_size : int
+        The largest batch run at once (a fixed-batch model runs its own N).
+    fixed_batch : int or None
+        The N the model only takes, or None where N is dynamic.
+    split_ratio : float or None
+        SimCC bins per pixel; None for heatmaps.
+    """
+
+    def __init__(
+        self,
+        *,
+        path: Path,
+        format: str,
+        runner: Runner,
+        device: str,
+        fixed_batch: int | None,
+        batch_size: int,
+        input_size: tuple[int, int],
+        kind: str,
+        joint_set: JointSet,
+        mean: NDArray[np.float64],
+        std: NDArray[np.float64],
+        split_ratio: float | None,
+        output_shapes: tuple[tuple[int, ...], ...],
+    ) -> None:
+        self.path = path
+        self.format = format
+        self.device = device
+        self.fixed_batch = fixed_batch
+        self.batch_size = batch_size
+        self.input_size = input_size
+        self.kind = kind
+        self.joint_set = joint_set
+        self.mean = mean
+        self.std = std
+        self.split_ratio = split_ratio
+        self._runner = runner
+        self._output_shapes = output_shapes  # each output's shape less N, for empty batches
+
+    def __repr__(self) -> str:
+        return (
+            f"PoseModel({str(self.path)!r}, {self.format}, {self.kind}, "
+            f"joint_set={self.joint_set.name}, input_size={self.input_size}, {self.device})"
+        )
+
+    def normalize(self, crops: ArrayLike) -> NDArray[np.float32]:
+        """Model input from RGB crops of shape (n, H, W, 3), 0..255: float32 (n, 3, H, W)."""
+        images = np.asarray(crops, dtype=np.float32)
+        if images.ndim != 4 or images.shape[1:] != (*self.input_size, 3):
+            raise PoseError(
+                f"crops should be (n, {self.input_size[0]}, {self.input_size[1]}, 3) RGB; "
+                f"got {images.shape}"
+            )
+        normalised = (images - self.mean.astype(np.float32)) / self.std.astype(np.float32)
+        return np.ascontiguousarray(normalised.transpose(0, 3, 1, 2))
+
+    def infer(self, batch: ArrayLike) -> tuple[NDArray[np.float32], ...]:
+        """The model's raw outputs for a normalised batch of shape (n, 3, H, W).
+
+        Returns heatmaps (n, K, h, w), or SimCC x (n, K, Wx) and y (n, K, Hy).
+        """
+        inputs = np.asarray(batch, dtype=np.float32)
+        if inputs.ndim != 4 or inputs.shape[1:] != (3, *self.input_size):
+            raise PoseError(
+                f"{self.path.name} takes (n, 3, {self.input_size[0]}, {self.input_size[1]}); "
+                f"got {inputs.shape}"
+            )
+        n = len(inputs)
+        step = self.fixed_batch or self.batch_size
+        parts: list[tuple[NDArray[np.float32], ...]] = []
+        for start in range(0, n, step):
+            chunk = inputs[start : start + step]
+            size = len(chunk)
+            if self.fixed_batch is not None and size < step:
+                chunk = np.concatenate(
+                    [chunk, np.zeros((step - size, *chunk.shape[1:]), chunk.dtype)]
+                )
+            parts.append(tuple(out[:size] for out in self._runner(np.ascontiguousarray(chunk))))
+        if not parts:
+            return tuple(np.zeros((0, *shape), np.float32) for shape in self._output_shapes)
+        return tuple(np.concatenate(outs) for outs in zip(*parts, strict=True))
+
+    def predict(self, batch: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Joints of a normalised batch (n, 3, H, W): ``xy`` (n, K, 2) crop pixels, ``score``
+        (n, K) on the model's scale (see :mod:`pose.decode`)."""
+        outputs = self.infer(batch)
+        if self.kind == "simcc":
+            return decode_simcc(outputs[0], outputs[1], self.split_ratio or 1.0)
+        return decode_heatmaps(outputs[0], self.input_size)
+
+
+def load_model(
+    path: str | Path,
+    device: str = "auto",
+    joint_set: str | None = None,
+    input_size: tuple[int, int] | None = None,
+    batch_size: int = 32,
+) -> PoseModel:
+    """Open a pose model file, check it against the contract and run a zero batch through it.
+
+    Parameters
+    ----------
+    path : str or Path
+        An ONNX model or a TorchScript archive, told apart by content.
+    device : {"auto", "cpu", "cuda"}
+        "cuda" without CUDA in the runtime falls back to the CPU with a warning.
+    joint_set : str, optional
+        Overrides the metadata's; without either, the set with the model's K joints.
+    input_size : (int, int), optional
+        (H, W), pixels: TorchScript's when its metadata has none; must agree with an ONNX
+        input's.
+    batch_size : int
+        The largest batch run at once.
+
+    Raises
+    ------
+    ModelFileError
+        A file that is missing, of neither format, or that breaks the contract.
+    PoseError
+        An unknown joint set or device, or a bad ``batch_size``.
+    """
+    path = Path(path)
+    if device not in DEVICES:
+        raise PoseError(f"device {device!r} should be one of {', '.join(DEVICES)}")
+    if not isinstance(batch_size, int) or batch_size < 1:
+        raise PoseError(f"batch_size={batch_size!r} should be an int >= 1")
+    if not path.is_file():
+        raise ModelFileError(path, "no such file" if not path.exists() else "not a file")
+    if zipfile.is_zipfile(path):
+        runner, used, fixed, declared, raw = _open_torchscript(path, device)
+    else:
+        runner, used, fixed, declared, raw = _open_onnx(path, device)
+    meta = _parse_metadata(path, raw)
+
+    size = _input_size(path, declared, input_size, meta.get("input_size"))
+    probe = np.zeros((fixed or 2, 3, *size), np.float32)
+    try:
+        outputs = runner(probe)
+    except ModelFileError:
+        raise
+    except Exception as err:  # whatever the runtime raises, the file is what is wrong
+        raise ModelFileError(
+            path, f"a zero batch of shape {probe.shape} does not run: {_first_line(err)}"
+        ) from err
+    kind, k, split_ratio = _check_outputs(path, outputs, probe.shape, meta.get("output"))
+    chosen = joint_set_for(joint_set or meta.get("joint_set"), k)
+    if len(chosen.joints) != k:
+        raise ModelFileError(
+            path, f"it outputs {k} joints, but joint set {chosen.name!r} has {len(chosen.joints)}"
+        )
+    return PoseModel(
+        path=path,
+        format="torchscript" if zipfile.is_zipfile(path) else "onnx",
+        runner=runner,
+        device=used,
+        fixed_batch=fixed,
+        batch_size=batch_size,
+        input_size=size,
+        kind=kind,
+        joint_set=chosen,
+        mean=np.asarray(meta.get("mean", MEAN), dtype=np.float64),
+        std=np.asarray(meta.get("std", STD), dtype=np.float64),
+        split_ratio=split_ratio,
+        output_shapes=tuple(out.shape[1:] for out in outputs),
+    )
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0] if text else type(err).__name__
+
+
+def _use_cuda(device: str, available: bool) -> bool:
+    if device == "cuda" and not available:
+        logger.warning("CUDA was asked for but the runtime has none; running on the CPU")
+    return device != "cpu" and available
+
+
+def _open_onnx(
+    path: Path, device: str
+) -> tuple[Runner, str, int | None, tuple[int, int], dict[str, object]]:
+    """The runner, its device, the fixed N (or None), the declared (H, W) and the raw metadata."""
+    import onnx
+    import onnxruntime as ort
+
+    try:
+        proto = onnx.load(str(path), load_external_data=False)
+    except Exception as err:  # protobuf's and onnx's errors alike say "not ONNX"
+        raise ModelFileError(path, _NOT_A_MODEL) from err
+    if not proto.HasField("graph") or not proto.graph.node:
+        raise ModelFileError(path, _NOT_A_MODEL)
+    raw: dict[str, object] = {}
+    for prop in proto.metadata_props:
+        key = prop.key.removeprefix("awh.")
+        if prop.key.startswith("awh.") and key in _METADATA_KEYS:
+            try:
+                raw[key] = json.loads(prop.value)
+            except json.JSONDecodeError:
+                raw[key] = prop.value  # a bare name; _parse_metadata checks the type
+    del proto
+
+    cuda = _use_cuda(device, "CUDAExecutionProvider" in ort.get_available_providers())
+    providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if cuda else None
+    try:
+        session = ort.InferenceSession(str(path), providers=providers or ["CPUExecutionProvider"])
+    except Exception as err:
+        raise ModelFileError(path, f"onnxruntime cannot load it: {_first_line(err)}") from err
+    used = "cuda" if session.get_providers()[0] == "CUDAExecutionProvider" else "cpu"
+
+    inputs = session.get_inputs()
+    if len(inputs) != 1:
+        names = ", ".join(repr(i.name) for i in inputs)
+        raise ModelFileError(
+            path, f"it has {len(inputs)} inputs ({names}); a pose model has one, (N, 3, H, W)"
+        )
+    image = inputs[0]
+    shape = list(image.shape)
+    if len(shape) != 4 or shape[1] != 3:
+        raise ModelFileError(
+            path, f"its input {image.name!r} has shape {shape}; expected (N, 3, H, W), RGB"
+        )
+    if not all(isinstance(d, int) and d > 0 for d in shape[2:]):
+        raise ModelFileError(
+            path, f"its input {image.name!r} has shape {shape}; export it with a fixed H and W"
+        )
+    if image.type != "tensor(float)":
+        raise ModelFileError(path, f"its input {image.name!r} is {image.type}; expected float32")
+    fixed = shape[0] if isinstance(shape[0], int) and shape[0] > 0 else None
+
+    def run(batch: NDArray[np.float32]) -> tuple[NDArray[np.float32], ...]:
+        return tuple(np.asarray(out) for out in session.run(None, {image.name: batch}))
+
+    return run, used, fixed, (shape[2], shape[3]), raw
+
+
+def _open_torchscript(
+    path: Path, device: str
+) -> tuple[Runner, str, int | None, None, dict[str, object]]:
+    """The runner, its device, no fixed N, no declared size and the raw metadata."""
+    with zipfile.ZipFile(path) as archive:
+        parts = {name.split("/")[1] for name in archive.namelist() if name.count("/") >= 1}
+    if "constants.pkl" not in parts or "code" not in parts:
+        raise ModelFileError(
+            path,
+            "a zip archive but not TorchScript (no constants.pkl and code/: torch.save's "
+            "weights?); save it with torch.jit.save or export it to ONNX",
+        )
+    import torch
+
+    used = "cuda" if _use_cuda(device, torch.cuda.is_available()) else "cpu"
+    extra = {METADATA_FILE: ""}
+    try:
+        module = torch.jit.load(str(path), map_location=used, _extra_files=extra)
+    except Exception as err:
+        raise ModelFileError(path, f"torch cannot load it: {_first_line(err)}") from err
+    module.eval()
+    raw: dict[str, object] = {}
+    text = extra[METADATA_FILE]
+    if text:
+        try:
+            loaded = json.loads(text)
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise ModelFileError(path, f"its {METADATA_FILE} is not JSON: {err}") from err
+        if not isinstance(loaded, dict):
+            raise ModelFileError(path, f"its {METADATA_FILE} should hold a JSON object")
+        raw = {k: v for k, v in loaded.items() if k in _METADATA_KEYS}
+
+    def run(batch: NDArray[np.float32]) -> tuple[NDArray[np.float32], ...]:
+        with torch.inference_mode():
+            out = module(torch.from_numpy(batch).to(used))
+        tensors = (out,) if isinstance(out, torch.Tensor) else out
+        if not isinstance(tensors, tuple | list) or not all(
+            isinstance(t, torch.Tensor) for t in tensors
+        ):
+            raise ModelFileError(
+                path, f"it returns {type(out).__name__}; expected a tensor or a tuple of two"
+            )
+        return tuple(t.detach().float().cpu().numpy() for t in tensors)
+
+    return run, used, None, None, raw
+
+
+def _parse_metadata(path: Path, raw: Mapping[str, object]) -> dict[str, object]:
+    """The metadata with each value checked: joint_set str, input_size (H, W), mean and std
+    3-tuples (std > 0), output "heatmap" or "simcc"."""
+    meta: dict[str, object] = {}
+
+    def bad(key: str, expected: str) -> ModelFileError:
+        return ModelFileError(path, f"its metadata {key}={raw[key]!r} should be {expected}")
+
+    if "joint_set" in raw:
+        if not isinstance(raw["joint_set"], str):
+            raise bad("joint_set", "a joint set's name")
+        meta["joint_set"] = raw["joint_set"]
+    if "input_size" in raw:
+        value = raw["input_size"]
+        if not (
+            isinstance(value, list | tuple)
+            and len(value) == 2
+            and all(isinstance(v, int) and v > 0 for v in value)
+        ):
+            raise bad("input_size", "[H, W], two positive ints")
+        meta["input_size"] = (value[0], value[1])
+    for key in ("mean", "std"):
+        if key in raw:
+            value = raw[key]
+            numbers = isinstance(value, list | tuple) and len(value) == 3
+            if not numbers or not all(isinstance(v, int | float) for v in value):
+                raise bad(key, "3 numbers, RGB")
+            if key == "std" and not all(v > 0 for v in value):
+                raise bad(key, "3 numbers above 0")
+            meta[key] = tuple(float(v) for v in value)
+    if "output" in raw:
+        if raw["output"] not in ("heatmap", "simcc"):
+            raise bad("output", '"heatmap" or "simcc"')
+        meta["output"] = raw["output"]
+    return meta
+
+
+def _input_size(
+    path: Path,
+    declared: tuple[int, int] | None,
+    given: tuple[int, int] | None,
+    stored: object,
+) -> tuple[int, int]:
+    """(H, W): the ONNX input's, which the caller and metadata must agree with; else the
+    caller's, else the metadata's."""
+    if declared is not None:
+        for source, size in (("input_size", given), ("its metadata input_size", stored)):
+            if size is not None and tuple(size) != declared:  # type: ignore[arg-type]
+                raise ModelFileError(
+                    path,
+                    f"{source} is {tuple(size)} but its input is {declared}",  # type: ignore[arg-type]
+                )
+        return declared
+    size = given if given is not None else stored
+    if size is None:
+        raise ModelFileError(
+            path,
+            f"a TorchScript module does not declare its input size: save {METADATA_FILE} with "
+            '{"input_size": [H, W]} in the archive (torch.jit.save\'s _extra_files) or pass it',
+        )
+    height, width = size  # type: ignore[misc]
+    return int(height), int(width)
+
+
+def _check_outputs(
+    path: Path,
+    outputs: tuple[NDArray[np.float32], ...],
+    input_shape: tuple[int, ...],
+    declared_kind: object,
+) -> tuple[str, int, float | None]:
+    """The kind, K and SimCC split ratio of a zero batch's outputs, or why they break the
+    contract."""
+    n, _, height, width = input_shape
+    shapes = [tuple(out.shape) for out in outputs]
+    if len(outputs) == 1:
+        kind = "heatmap"
+        if len(shapes[0]) != 4:
+            raise ModelFileError(
+                path, f"its output has shape {shapes[0]}; heatmaps are (N, K, h, w)"
+            )
+    elif len(outputs) == 2:
+        kind = "simcc"
+        if any(len(s) != 3 for s in shapes) or shapes[0][1] != shapes[1][1]:
+            raise ModelFileError(
+                path, f"its outputs have shapes {shapes}; SimCC is (N, K, Wx) and (N, K, Hy)"
+            )
+    else:
+        raise ModelFileError(
+            path,
+            f"it has {len(outputs)} outputs; a pose model has one (heatmaps (N, K, h, w)) or "
+            "two (SimCC (N, K, Wx) and (N, K, Hy))",
+        )
+    if any(s[0] != n for s in shapes):
+        raise ModelFileError(path, f"a batch of {n} gives outputs of shapes {shapes}")
+    if declared_kind is not None and declared_kind != kind:
+        raise ModelFileError(
+            path, f"its metadata says output={declared_kind!r} but its outputs are {kind}"
+        )
+    split_ratio = None
+    if kind == "simcc":
+        ratio_x, ratio_y = shapes[0][2] / width, shapes[1][2] / height
+        if not math.isclose(ratio_x, ratio_y):
+            raise ModelFileError(
+                path,
+                f"its SimCC split ratios differ: x {shapes[0][2]}/{width} = {ratio_x:g}, "
+                f"y {shapes[1][2]}/{height} = {ratio_y:g}",
+            )
+        split_ratio = ratio_x
+    return kind, shapes[0][1], split_ratio
