@@ -31,6 +31,7 @@ import logging
 import math
 import zipfile
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -66,10 +67,25 @@ _NOT_A_MODEL = (
 Runner = Callable[[NDArray[np.float32]], tuple[NDArray[np.float32], ...]]
 
 
+@dataclass(frozen=True)
+class _Metadata:
+    """A model's metadata, checked (see the module's docstring); None where absent."""
+
+    joint_set: str | None = None
+    input_size: tuple[int, int] | None = None
+    mean: tuple[float, ...] = MEAN
+    std: tuple[float, ...] = STD
+    output: str | None = None
+
+
+# eq=False: it holds arrays and a session; two models are the same when they are one object.
+@dataclass(eq=False, kw_only=True)
 class PoseModel:
     """A loaded pose model: runs normalised crops and decodes joints in crop pixels.
 
-    Attributes
+    Made by :func:`load_model`.
+
+    Parameters
     ----------
     path : Path
     format : {"onnx", "torchscript"}
@@ -88,44 +104,25 @@ class PoseModel:
         The N the model only takes, or None where N is dynamic.
     split_ratio : float or None
         SimCC bins per pixel; None for heatmaps.
+    runner : callable
+        Runs one chunk (n, 3, H, W) and returns the outputs.
+    output_shapes : tuple of tuple of int
+        Each output's shape less N, for an empty batch.
     """
 
-    def __init__(
-        self,
-        *,
-        path: Path,
-        format: str,
-        runner: Runner,
-        device: str,
-        fixed_batch: int | None,
-        batch_size: int,
-        input_size: tuple[int, int],
-        kind: str,
-        joint_set: JointSet,
-        mean: NDArray[np.float64],
-        std: NDArray[np.float64],
-        split_ratio: float | None,
-        output_shapes: tuple[tuple[int, ...], ...],
-    ) -> None:
-        self.path = path
-        self.format = format
-        self.device = device
-        self.fixed_batch = fixed_batch
-        self.batch_size = batch_size
-        self.input_size = input_size
-        self.kind = kind
-        self.joint_set = joint_set
-        self.mean = mean
-        self.std = std
-        self.split_ratio = split_ratio
-        self._runner = runner
-        self._output_shapes = output_shapes  # each output's shape less N, for empty batches
-
-    def __repr__(self) -> str:
-        return (
-            f"PoseModel({str(self.path)!r}, {self.format}, {self.kind}, "
-            f"joint_set={self.joint_set.name}, input_size={self.input_size}, {self.device})"
-        )
+    path: Path
+    format: str
+    input_size: tuple[int, int]
+    kind: str
+    joint_set: JointSet
+    mean: NDArray[np.float64]
+    std: NDArray[np.float64]
+    device: str
+    batch_size: int
+    fixed_batch: int | None
+    split_ratio: float | None
+    runner: Runner = field(repr=False)
+    output_shapes: tuple[tuple[int, ...], ...] = field(repr=False)
 
     def normalize(self, crops: ArrayLike) -> NDArray[np.float32]:
         """Model input from RGB crops of shape (n, H, W, 3), 0..255: float32 (n, 3, H, W)."""
@@ -159,9 +156,9 @@ class PoseModel:
                 chunk = np.concatenate(
                     [chunk, np.zeros((step - size, *chunk.shape[1:]), chunk.dtype)]
                 )
-            parts.append(tuple(out[:size] for out in self._runner(np.ascontiguousarray(chunk))))
+            parts.append(tuple(out[:size] for out in self.runner(np.ascontiguousarray(chunk))))
         if not parts:
-            return tuple(np.zeros((0, *shape), np.float32) for shape in self._output_shapes)
+            return tuple(np.zeros((0, *shape), np.float32) for shape in self.output_shapes)
         return tuple(np.concatenate(outs) for outs in zip(*parts, strict=True))
 
     def predict(self, batch: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -210,13 +207,13 @@ def load_model(
         raise PoseError(f"batch_size={batch_size!r} should be an int >= 1")
     if not path.is_file():
         raise ModelFileError(path, "no such file" if not path.exists() else "not a file")
-    if zipfile.is_zipfile(path):
-        runner, used, fixed, declared, raw = _open_torchscript(path, device)
-    else:
-        runner, used, fixed, declared, raw = _open_onnx(path, device)
+    # A TorchScript archive is a zip; protobuf would parse some zips as an (empty) ONNX model.
+    fmt = "torchscript" if zipfile.is_zipfile(path) else "onnx"
+    opened = _open_torchscript(path, device) if fmt == "torchscript" else _open_onnx(path, device)
+    runner, used, fixed, declared, raw = opened
     meta = _parse_metadata(path, raw)
 
-    size = _input_size(path, declared, input_size, meta.get("input_size"))
+    size = _input_size(path, declared, input_size, meta.input_size)
     probe = np.zeros((fixed or 2, 3, *size), np.float32)
     try:
         outputs = runner(probe)
@@ -226,25 +223,25 @@ def load_model(
         raise ModelFileError(
             path, f"a zero batch of shape {probe.shape} does not run: {_first_line(err)}"
         ) from err
-    kind, k, split_ratio = _check_outputs(path, outputs, probe.shape, meta.get("output"))
-    chosen = joint_set_for(joint_set or meta.get("joint_set"), k)
+    kind, k, split_ratio = _check_outputs(path, outputs, probe.shape, meta.output)
+    chosen = joint_set_for(joint_set or meta.joint_set, k)
     if len(chosen.joints) != k:
         raise ModelFileError(
             path, f"it outputs {k} joints, but joint set {chosen.name!r} has {len(chosen.joints)}"
         )
     return PoseModel(
         path=path,
-        format="torchscript" if zipfile.is_zipfile(path) else "onnx",
-        runner=runner,
-        device=used,
-        fixed_batch=fixed,
-        batch_size=batch_size,
+        format=fmt,
         input_size=size,
         kind=kind,
         joint_set=chosen,
-        mean=np.asarray(meta.get("mean", MEAN), dtype=np.float64),
-        std=np.asarray(meta.get("std", STD), dtype=np.float64),
+        mean=np.asarray(meta.mean, dtype=np.float64),
+        std=np.asarray(meta.std, dtype=np.float64),
+        device=used,
+        batch_size=batch_size,
+        fixed_batch=fixed,
         split_ratio=split_ratio,
+        runner=runner,
         output_shapes=tuple(out.shape[1:] for out in outputs),
     )
 
@@ -364,58 +361,56 @@ def _open_torchscript(
     return run, used, None, None, raw
 
 
-def _parse_metadata(path: Path, raw: Mapping[str, object]) -> dict[str, object]:
-    """The metadata with each value checked: joint_set str, input_size (H, W), mean and std
-    3-tuples (std > 0), output "heatmap" or "simcc"."""
-    meta: dict[str, object] = {}
+def _parse_metadata(path: Path, raw: Mapping[str, object]) -> _Metadata:
+    """The metadata, each value checked against the module docstring's contract."""
 
     def bad(key: str, expected: str) -> ModelFileError:
         return ModelFileError(path, f"its metadata {key}={raw[key]!r} should be {expected}")
 
-    if "joint_set" in raw:
-        if not isinstance(raw["joint_set"], str):
-            raise bad("joint_set", "a joint set's name")
-        meta["joint_set"] = raw["joint_set"]
-    if "input_size" in raw:
-        value = raw["input_size"]
-        if not (
-            isinstance(value, list | tuple)
-            and len(value) == 2
-            and all(isinstance(v, int) and v > 0 for v in value)
+    def numbers(key: str, count: int, *, sizes: bool = False) -> tuple[float, ...] | None:
+        value = raw.get(key)
+        if value is None:
+            return None
+        # bool is an int to Python, and never a size nor a mean.
+        kind = int if sizes else (int, float)
+        if (
+            not isinstance(value, list | tuple)
+            or len(value) != count
+            or not all(isinstance(v, kind) and not isinstance(v, bool) for v in value)
         ):
-            raise bad("input_size", "[H, W], two positive ints")
-        meta["input_size"] = (value[0], value[1])
-    for key in ("mean", "std"):
-        if key in raw:
-            value = raw[key]
-            numbers = isinstance(value, list | tuple) and len(value) == 3
-            if not numbers or not all(isinstance(v, int | float) for v in value):
-                raise bad(key, "3 numbers, RGB")
-            if key == "std" and not all(v > 0 for v in value):
-                raise bad(key, "3 numbers above 0")
-            meta[key] = tuple(float(v) for v in value)
-    if "output" in raw:
-        if raw["output"] not in ("heatmap", "simcc"):
-            raise bad("output", '"heatmap" or "simcc"')
-        meta["output"] = raw["output"]
-    return meta
+            raise bad(key, f"{count} {'ints' if sizes else 'numbers'}")
+        if (sizes or key == "std") and not all(v > 0 for v in value):
+            raise bad(key, f"{count} numbers above 0")
+        return tuple(float(v) for v in value)
+
+    joint_set = raw.get("joint_set")
+    if joint_set is not None and not isinstance(joint_set, str):
+        raise bad("joint_set", "a joint set's name")
+    output = raw.get("output")
+    if output is not None and output not in ("heatmap", "simcc"):
+        raise bad("output", '"heatmap" or "simcc"')
+    size = numbers("input_size", 2, sizes=True)
+    return _Metadata(
+        joint_set=joint_set,
+        input_size=(int(size[0]), int(size[1])) if size else None,
+        mean=numbers("mean", 3) or MEAN,
+        std=numbers("std", 3) or STD,
+        output=None if output is None else str(output),
+    )
 
 
 def _input_size(
     path: Path,
     declared: tuple[int, int] | None,
     given: tuple[int, int] | None,
-    stored: object,
+    stored: tuple[int, int] | None,
 ) -> tuple[int, int]:
     """(H, W): the ONNX input's, which the caller and metadata must agree with; else the
     caller's, else the metadata's."""
     if declared is not None:
         for source, size in (("input_size", given), ("its metadata input_size", stored)):
-            if size is not None and tuple(size) != declared:  # type: ignore[arg-type]
-                raise ModelFileError(
-                    path,
-                    f"{source} is {tuple(size)} but its input is {declared}",  # type: ignore[arg-type]
-                )
+            if size is not None and tuple(size) != declared:
+                raise ModelFileError(path, f"{source} is {tuple(size)} but its input is {declared}")
         return declared
     size = given if given is not None else stored
     if size is None:
@@ -424,8 +419,7 @@ def _input_size(
             f"a TorchScript module does not declare its input size: save {METADATA_FILE} with "
             '{"input_size": [H, W]} in the archive (torch.jit.save\'s _extra_files) or pass it',
         )
-    height, width = size  # type: ignore[misc]
-    return int(height), int(width)
+    return int(size[0]), int(size[1])
 
 
 def _check_outputs(

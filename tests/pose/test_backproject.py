@@ -80,7 +80,7 @@ def test_undistort_inverts_opencv_distortion(model: str, d: np.ndarray) -> None:
     raw = _distorted(CAM, d, fisheye=model == "equidistant")
     ideal = project(CAM, K)
     assert np.abs(raw - ideal).max() > 1.0  # the lens does move them
-    np.testing.assert_allclose(undistort_points(raw, K, d, model), ideal, atol=0.05)
+    np.testing.assert_allclose(undistort_points(raw, K, d, model), ideal, atol=1e-3)
 
 
 def test_zero_or_empty_distortion_is_the_identity_and_nan_stays() -> None:

@@ -15,6 +15,13 @@ from onnx import TensorProto, helper
 from pose.errors import ModelFileError, PoseError
 from pose.model_file import MEAN, STD, load_model
 
+# torch 2.13 deprecates torch.jit, which TorchScript files need; its export warns of its own
+# internals. Neither is this module's to fix.
+pytestmark = [
+    pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning"),
+    pytest.mark.filterwarnings("ignore::FutureWarning"),
+]
+
 H, W = 32, 24  # the tiny models' input, pixels
 K = 15
 
@@ -249,7 +256,7 @@ def test_bad_metadata(models: dict, tmp_path: Path) -> None:
     prop = model.metadata_props.add()
     prop.key, prop.value = "awh.std", "[1, 0, 1]"
     onnx.save(model, str(tmp_path / "bad_std.onnx"))
-    with pytest.raises(ModelFileError, match="metadata std=.*above 0"):
+    with pytest.raises(ModelFileError, match=r"metadata std=.*above 0"):
         load_model(tmp_path / "bad_std.onnx", device="cpu")
     prop.value = "[1, 1, 1]"
     prop = model.metadata_props.add()
