@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from pose.decode import decode_heatmaps, decode_simcc
 from pose.errors import ModelFileError, PoseError
-from pose.joint_sets import JointSet, joint_set_for
+from pose.joint_sets import JOINT_SETS, JointSet, joint_set_for
 
 __all__ = ["DEVICES", "MEAN", "METADATA_FILE", "STD", "PoseModel", "load_model"]
 
@@ -207,8 +207,7 @@ def load_model(
         raise PoseError(f"batch_size={batch_size!r} should be an int >= 1")
     if not path.is_file():
         raise ModelFileError(path, "no such file" if not path.exists() else "not a file")
-    # A TorchScript archive is a zip; protobuf would parse some zips as an (empty) ONNX model.
-    fmt = "torchscript" if zipfile.is_zipfile(path) else "onnx"
+    fmt = "torchscript" if _is_zip(path) else "onnx"
     opened = _open_torchscript(path, device) if fmt == "torchscript" else _open_onnx(path, device)
     runner, used, fixed, declared, raw = opened
     meta = _parse_metadata(path, raw)
@@ -246,6 +245,14 @@ def load_model(
     )
 
 
+def _is_zip(path: Path) -> bool:
+    """Whether the file is a zip archive: it starts with a local file header (as every archive
+    torch writes does) and has a central directory. The first test keeps an ONNX file whose
+    weights happen to hold the directory's signature near the end from passing for a zip."""
+    with path.open("rb") as file:
+        return file.read(4) == b"PK\x03\x04" and zipfile.is_zipfile(path)
+
+
 def _first_line(err: BaseException) -> str:
     text = str(err).strip()
     return text.splitlines()[0] if text else type(err).__name__
@@ -278,7 +285,7 @@ def _open_onnx(
                 raw[key] = json.loads(prop.value)
             except json.JSONDecodeError:
                 raw[key] = prop.value  # a bare name; _parse_metadata checks the type
-    del proto
+    del proto  # onnxruntime parses the file again; the weights need not be held twice
 
     cuda = _use_cuda(device, "CUDAExecutionProvider" in ort.get_available_providers())
     providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if cuda else None
@@ -384,14 +391,14 @@ def _parse_metadata(path: Path, raw: Mapping[str, object]) -> _Metadata:
         return tuple(float(v) for v in value)
 
     joint_set = raw.get("joint_set")
-    if joint_set is not None and not isinstance(joint_set, str):
-        raise bad("joint_set", "a joint set's name")
+    if joint_set is not None and joint_set not in JOINT_SETS:
+        raise bad("joint_set", f"one of {', '.join(JOINT_SETS)}")
     output = raw.get("output")
     if output is not None and output not in ("heatmap", "simcc"):
         raise bad("output", '"heatmap" or "simcc"')
     size = numbers("input_size", 2, sizes=True)
     return _Metadata(
-        joint_set=joint_set,
+        joint_set=None if joint_set is None else str(joint_set),
         input_size=(int(size[0]), int(size[1])) if size else None,
         mean=numbers("mean", 3) or MEAN,
         std=numbers("std", 3) or STD,

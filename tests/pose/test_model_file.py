@@ -264,3 +264,24 @@ def test_bad_metadata(models: dict, tmp_path: Path) -> None:
     onnx.save(model, str(tmp_path / "bad_kind.onnx"))
     with pytest.raises(ModelFileError, match="output='simcc' but its outputs are heatmap"):
         load_model(tmp_path / "bad_kind.onnx", device="cpu")
+    prop.value = '"heatmap"'
+    prop = model.metadata_props.add()
+    prop.key, prop.value = "awh.joint_set", '"h36m"'  # a JSON string this time
+    onnx.save(model, str(tmp_path / "bad_set.onnx"))
+    with pytest.raises(ModelFileError, match=r"metadata joint_set='h36m' should be one of awh15"):
+        load_model(tmp_path / "bad_set.onnx", device="cpu")
+    prop.value = '"awh15"'
+    onnx.save(model, str(tmp_path / "good.onnx"))
+    assert load_model(tmp_path / "good.onnx", device="cpu").joint_set.name == "awh15"
+
+
+def test_torchscript_metadata_must_be_a_json_object(tmp_path: Path) -> None:
+    scripted = torch.jit.trace(HeatmapNet().eval(), torch.zeros(1, 3, H, W))
+    torch.jit.save(scripted, str(tmp_path / "list.pt"), _extra_files={"awh.json": "[32, 24]"})
+    with pytest.raises(ModelFileError, match=r"awh\.json should hold a JSON object"):
+        load_model(tmp_path / "list.pt", device="cpu")
+    meta = {"input_size": [H, W], "mean": [0, 0, 0], "std": [255, 255, 255]}
+    torch.jit.save(scripted, str(tmp_path / "unit.pt"), _extra_files={"awh.json": json.dumps(meta)})
+    model = load_model(tmp_path / "unit.pt", device="cpu")
+    np.testing.assert_array_equal(model.mean, 0.0)
+    np.testing.assert_array_equal(model.std, 255.0)
