@@ -223,7 +223,13 @@ def load_model(
             path, f"a zero batch of shape {probe.shape} does not run: {_first_line(err)}"
         ) from err
     kind, k, split_ratio = _check_outputs(path, outputs, probe.shape, meta.output)
-    chosen = joint_set_for(joint_set or meta.joint_set, k)
+    name = joint_set or meta.joint_set
+    try:
+        chosen = joint_set_for(name, k)
+    except PoseError as err:
+        if name is not None:
+            raise  # the caller's unknown name, not the file's fault
+        raise ModelFileError(path, str(err)) from err
     if len(chosen.joints) != k:
         raise ModelFileError(
             path, f"it outputs {k} joints, but joint set {chosen.name!r} has {len(chosen.joints)}"

@@ -121,6 +121,14 @@ def models(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         [out],
         [helper.make_node("Identity", ["image"], ["out"])],
     )
+    reduced = helper.make_node("ReduceMean", ["image"], ["out"], keepdims=0, axes=[3])
+    paths["rank3"] = _tiny_onnx(folder / "rank3.onnx", [image], [out], [reduced])
+    outs = [helper.make_tensor_value_info(f"o{i}", TensorProto.FLOAT, None) for i in range(3)]
+    identities = [helper.make_node("Identity", ["image"], [f"o{i}"]) for i in range(3)]
+    paths["three_outputs"] = _tiny_onnx(folder / "three.onnx", [image], outs, identities)
+    paths["k3"] = _tiny_onnx(
+        folder / "k3.onnx", [image], [out], [helper.make_node("Identity", ["image"], ["out"])]
+    )
     paths["garbage"] = folder / "garbage.onnx"
     paths["garbage"].write_bytes(np.random.default_rng(0).bytes(4096))
     paths["text"] = folder / "notes.onnx"
@@ -232,6 +240,9 @@ def test_torchscript_input_size_from_the_caller(models: dict) -> None:
         ("onnx", {"joint_set": "coco17"}, "it outputs 15 joints, but joint set 'coco17' has 17"),
         ("onnx", {"input_size": (64, 48)}, r"input_size is \(64, 48\) but its input is \(32, 24\)"),
         ("ts_simcc_bad", {}, r"SimCC split ratios differ: x 48/24 = 2, y 96/32 = 3"),
+        ("rank3", {}, r"output has shape \(2, 3, 32\); heatmaps are \(N, K, h, w\)"),
+        ("three_outputs", {}, "it has 3 outputs; a pose model has one"),
+        ("k3", {}, r"outputs 3 joints and no joint set has that many.*refine\.joint_set"),
     ],
 )
 def test_bad_model_files(models: dict, name: str, kwargs: dict, message: str) -> None:
