@@ -22,17 +22,18 @@ The sets (the model's order is the published one, cited on each):
 How the joints that are not one model joint are chosen:
 
 - **head**: OpenNI's head joint is the centre of the head. Where a set has ears, it is their
-  mean, which lies inside the head near its centre; the nose is on the face's surface, ahead of
-  the centre by half a head in profile. Halpe's and MPII's own head points mark the *top* of the
-  head, so halpe26 uses the ears as well, and mpii16 (no ears) the mean of ``upper_neck`` and
-  ``head_top``, the midpoint of the head's vertical extent.
+  mean, which lies inside the head near its centre; the nose is on the face's surface, some
+  10 cm ahead of the centre, which shows in profile. Halpe's and MPII's own head points mark
+  the *top* of the head, so halpe26 uses the ears as well, and mpii16 (no ears) the mean of
+  ``upper_neck`` and ``head_top``, the midpoint of the head's vertical extent.
 - **neck**: OpenNI's neck is between the shoulders, at their height: the mean of the shoulders,
   or the set's own neck where it marks that point (Halpe's and OpenPose's ``neck``, MPII's
   ``thorax``).
 - **torso**: OpenNI's torso joint is the centre of the trunk, halfway from the neck to the hip
   centre: the mean of both shoulders and both hips, or of the set's neck and hip centre.
-- **hands** and **feet**: the wrists and ankles, the nearest joints the sets annotate (OpenNI's
-  hand joint is at the wrist's end of the hand; a set's toes would pull the foot forward).
+- **hands** and **feet**: the wrists and ankles. OpenNI's hand and foot joints lie a few
+  centimetres past them (the palm, the instep); no set marks the palm, and a set's toes or heels
+  would move the foot off the line of the shin, so the joint the leg and arm end in is used.
 """
 
 from __future__ import annotations
