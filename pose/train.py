@@ -22,6 +22,7 @@ import torch
 
 from ingest.msgs.definitions import JOINT_NAMES
 from pose.crops import normalise
+from pose.decode import crop_to_image, decode_heatmaps
 from pose.evaluation import ErrorComparison, compare_errors
 from pose.export import export_model
 from pose.net import INPUT_SIZE, STRIDE, HeatmapNet, parameter_count
@@ -102,44 +103,6 @@ def render_targets(uv: np.ndarray, size: tuple[int, int], sigma: float = SIGMA) 
     gy = np.exp(-(ys - uv[..., 1:].astype(np.float32)) ** 2 / (2 * sigma**2))
     maps = gy[..., :, None] * gx[..., None, :]
     return np.nan_to_num(maps, nan=0.0)
-
-
-def decode_heatmaps(heatmaps: np.ndarray) -> np.ndarray:
-    """Each map's peak, refined to sub-pixel by a parabola through the log of its neighbours.
-
-    Parameters
-    ----------
-    heatmaps : ndarray of shape (n, k, h, w)
-
-    Returns
-    -------
-    ndarray of float64, shape (n, k, 2)
-        (x, y) heatmap pixels.
-    """
-    n, k, h, w = heatmaps.shape
-    flat = heatmaps.reshape(n, k, -1)
-    peak = flat.argmax(axis=-1)
-    y, x = np.divmod(peak, w)
-    logs = np.log(np.maximum(heatmaps, 1e-6)).astype(np.float64)
-    ni, ki = np.meshgrid(np.arange(n), np.arange(k), indexing="ij")
-
-    def offset(lo: np.ndarray, mid: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        curve = lo - 2 * mid + hi
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(curve < 0, 0.5 * (lo - hi) / curve, 0.0)
-        return np.clip(step, -0.5, 0.5)
-
-    xl, xr = np.clip(x - 1, 0, w - 1), np.clip(x + 1, 0, w - 1)
-    yu, yd = np.clip(y - 1, 0, h - 1), np.clip(y + 1, 0, h - 1)
-    mid = logs[ni, ki, y, x]
-    dx = offset(logs[ni, ki, y, xl], mid, logs[ni, ki, y, xr])
-    dy = offset(logs[ni, ki, yu, x], mid, logs[ni, ki, yd, x])
-    return np.stack([x + dx, y + dy], axis=-1)
-
-
-def to_image_pixels(crop_uv: np.ndarray, to_image: np.ndarray) -> np.ndarray:
-    """Crop pixels (n, k, 2) to image pixels with each crop's affine (n, 2, 3)."""
-    return np.einsum("nij,nkj->nki", to_image[:, :, :2], crop_uv) + to_image[:, None, :, 2]
 
 
 def _to_crop(uv: np.ndarray, to_image: np.ndarray) -> np.ndarray:
@@ -285,16 +248,22 @@ def fit_heatmap_net(samples: PoseSamples, *, epochs: int, seed: int, batch_size:
 
 def predict_image_uv(model: torch.nn.Module, samples: PoseSamples, batch_size: int = 64
                      ) -> np.ndarray:
-    """The model's joints for each sample's inference crop, image pixels (n, 15, 2)."""
+    """The model's joints for each sample's inference crop, image pixels (n, 15, 2).
+
+    Decoded as the inference core decodes (:func:`pose.decode.decode_heatmaps`); a joint the
+    model finds nowhere keeps the tracker's pixel, as refinement keeps it.
+    """
     out = []
     model.eval()
     with torch.no_grad():
         for first in range(0, len(samples), batch_size):
             index = np.arange(first, min(first + batch_size, len(samples)))
             inputs, _, _ = make_batch(samples, index, None)
-            out.append(decode_heatmaps(model(torch.from_numpy(inputs)).numpy()) * STRIDE)
+            out.append(decode_heatmaps(model(torch.from_numpy(inputs)).numpy(),
+                                       samples.input_size)[0])
     crop_uv = np.concatenate(out) if out else np.zeros((0, len(JOINT_NAMES), 2))
-    return to_image_pixels(crop_uv, samples.to_image)
+    uv = crop_to_image(crop_uv, samples.to_image)
+    return np.where(np.isnan(uv), samples.reported_uv, uv)
 
 
 def evaluate(model: torch.nn.Module, samples: PoseSamples) -> dict[str, ErrorComparison]:

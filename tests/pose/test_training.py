@@ -16,10 +16,12 @@ from click.testing import CliRunner
 
 from ingest.msgs.definitions import JOINT_NAMES
 from pose.crops import IMAGENET_MEAN
+from pose.decode import crop_to_image, decode_heatmaps
 from pose.errors import TrainingDataError
 from pose.export import export_model
+from pose.model_file import load_model
 from pose.net import STRIDE, HeatmapNet
-from pose.train import FLIP_ORDER, decode_heatmaps, fit_heatmap_net, make_batch, to_image_pixels
+from pose.train import FLIP_ORDER, fit_heatmap_net, make_batch
 from pose.training_data import PoseSamples, load_samples, margin_of
 from simulate.api import SimulationParams, simulate
 
@@ -56,12 +58,15 @@ def test_crops_frame_the_reported_skeleton_with_a_margin(samples) -> None:
 
 
 def test_targets_peak_at_the_true_joint(samples) -> None:
-    """Heatmap pixel * stride = crop pixel, as the inference core decodes it."""
+    """Heatmap pixel * stride = crop pixel, as the inference core decodes it (to a quarter of
+    a heatmap cell)."""
     _, targets, weights = make_batch(samples, np.arange(len(samples)), None)
     assert targets.max() == pytest.approx(1.0, abs=0.01)
-    uv = to_image_pixels(decode_heatmaps(targets) * STRIDE, samples.to_image)
-    error = np.linalg.norm(uv - samples.true_uv, axis=-1)
-    assert np.median(error[weights > 0]) < 0.05
+    uv = crop_to_image(decode_heatmaps(targets, SIZE)[0], samples.to_image)
+    # In crop pixels: an image pixel is 1 / scale of them.
+    scale = samples.to_image[:, None, 0, 0]
+    error = (np.linalg.norm(uv - samples.true_uv, axis=-1) / scale)[weights > 0]
+    assert np.median(error) < 0.8 and np.percentile(error, 99) < STRIDE / 2
     assert np.all(targets[weights == 0] == 0)
 
 
@@ -88,9 +93,9 @@ def test_augmented_targets_follow_the_pixels() -> None:
     mirrored = weights[:, RIGHT_HAND] > 0
     assert 10 < mirrored.sum() < n - 10 and np.all(weights.sum(axis=1) == 1)
     channel = np.where(mirrored, RIGHT_HAND, LEFT_HAND)
-    peak = decode_heatmaps(targets)[np.arange(n), channel] * STRIDE
+    peak = decode_heatmaps(targets, SIZE)[0][np.arange(n), channel]
     brightest = np.array([np.unravel_index(x.sum(axis=0).argmax(), SIZE)[::-1] for x in inputs])
-    assert np.abs(peak - brightest).max() < 1.5
+    assert np.abs(peak - brightest).max() <= STRIDE / 2  # the decoder's quarter cells
 
 
 def test_same_seed_same_weights(samples) -> None:
@@ -127,6 +132,12 @@ def test_exported_files_match_torch_and_declare_themselves(tmp_path: Path) -> No
     assert json.loads(extra["awh.json"])["input_size"] == list(SIZE)
     with torch.no_grad():
         np.testing.assert_allclose(scripted(x).numpy(), expected, atol=1e-5)
+    # The inference core opens both and finds what they declare.
+    for path, fmt in ((onnx_path, "onnx"), (script_path, "torchscript")):
+        loaded = load_model(path, device="cpu")
+        assert (loaded.format, loaded.input_size, loaded.kind) == (fmt, SIZE, "heatmap")
+        assert loaded.joint_set.name == "awh15"
+        np.testing.assert_allclose(loaded.infer(x.numpy())[0], expected, atol=1e-4)
 
 
 def test_cli_trains_exports_and_reports(day: Path, tmp_path: Path) -> None:
