@@ -2,11 +2,11 @@
 
 Targets are Gaussians of peak 1 centred at the true joint's crop pixel divided by the stride
 (:data:`pose.net.STRIDE`, mmpose's convention), and the loss is their mean squared difference
-from the predicted heatmaps, weighted per joint: 1 where the joint is seen, less where it is
-hidden (its place is still on the body), 0 outside the crop. Each sample's box is jittered in
-scale and position, its light in brightness and contrast, and half the crops are mirrored with
-their left and right joints exchanged, so that a side is read from the person, not from where it
-lies in the crop.
+from the predicted heatmaps, weighted per joint (1 where the joint is seen, less where it is
+hidden: its place is still on the body; 0 outside the crop) and per pixel (more at the peak,
+:data:`FOREGROUND`). Each sample's box is jittered in scale and position, its light in
+brightness and contrast, and half the crops are mirrored with their left and right joints
+exchanged, so that a side is read from the person, not from where it lies in the crop.
 """
 
 from __future__ import annotations
@@ -29,13 +29,17 @@ from pose.net import INPUT_SIZE, STRIDE, HeatmapNet, parameter_count
 from pose.training_data import PoseSamples, Progress, load_samples
 
 #: Target Gaussian's standard deviation, heatmap pixels.
-SIGMA = 1.5
+SIGMA = 2.0
 #: Jitter of the box: scale factor range, and shift as a share of the box's size.
 SCALE_RANGE = (0.85, 1.15)
 SHIFT = 0.08
 #: Light jitter: contrast factor range and brightness offset (0..255 pixels).
 CONTRAST_RANGE = (0.7, 1.3)
 BRIGHTNESS = 25.0
+#: Extra loss weight of a target's peak over its background. A Gaussian covers a few of the
+#: heatmap's hundreds of pixels: unweighted, predicting zeros everywhere is a deep minimum that
+#: plain MSE leaves slowly (in a short CPU budget, not at all).
+FOREGROUND = 10.0
 #: Loss weight of a joint inside the crop that is hidden.
 HIDDEN_WEIGHT = 0.25
 #: Share of the messages held out for validation (whole tracks).
@@ -167,6 +171,22 @@ def make_batch(samples: PoseSamples, index: np.ndarray, rng: np.random.Generator
     return normalise(pixels), targets, weights
 
 
+def heatmap_loss(predicted: torch.Tensor, targets: torch.Tensor, weights: torch.Tensor,
+                 foreground: float = FOREGROUND) -> torch.Tensor:
+    """Mean squared heatmap error, each joint's map weighted by its weight, and each pixel by
+    ``1 + foreground * target``.
+
+    Parameters
+    ----------
+    predicted, targets : Tensor of shape (n, k, h, w)
+    weights : Tensor of shape (n, k)
+    foreground : float
+        Extra weight at the peak.
+    """
+    pixel = 1.0 + foreground * targets
+    return (weights[:, :, None, None] * pixel * (predicted - targets) ** 2).mean()
+
+
 def split_by_track(track: np.ndarray, share: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Indices (train, held out): whole tracks held out until ``share`` of the samples are.
 
@@ -231,7 +251,7 @@ def fit_heatmap_net(samples: PoseSamples, *, epochs: int, seed: int, batch_size:
                 x = torch.from_numpy(inputs).to(target)
                 y = torch.from_numpy(targets).to(target)
                 w = torch.from_numpy(weights).to(target)
-                loss = (w[:, :, None, None] * (model(x) - y) ** 2).mean()
+                loss = heatmap_loss(model(x), y, w)
                 optimiser.zero_grad(set_to_none=True)
                 loss.backward()
                 optimiser.step()
@@ -314,3 +334,46 @@ def train_pose_model(dirs: list[Path], out: Path, *, epochs: int = 8, seed: int 
     return TrainingReport(len(train), len(held), epochs, seconds, final_loss,
                           parameter_count(model), errors, onnx_path, script_path,
                           str(resolve_device(device)))
+
+
+def evaluate_model_file(path: Path, dirs: list[Path], *, max_samples: int | None = None,
+                        seed: int = 0, device: str = "auto", progress: Progress | None = None
+                        ) -> tuple[int, dict[str, ErrorComparison]]:
+    """A model file's 2D errors against the tracker's on simulator folders not trained on.
+
+    The file is opened, run and decoded by the inference core (:func:`pose.model_file.load_model`),
+    on the crops inference cuts, so the figures are those ``awh refine`` would reach.
+
+    Parameters
+    ----------
+    path : Path
+        ONNX or TorchScript pose model (any joint set the core maps to ours).
+    dirs : list of Path
+        Simulator output folders (:mod:`pose.training_data`).
+    max_samples : int, optional
+        Messages drawn at random (None: all).
+    seed : int
+    device : str
+    progress : callable of str, optional
+
+    Returns
+    -------
+    (int, dict of str to ErrorComparison)
+        The crops measured, and :func:`pose.evaluation.compare_errors`.
+    """
+    from pose.joint_sets import map_to_awh
+    from pose.model_file import load_model
+
+    model = load_model(path, device=device)
+    samples = load_samples(dirs, model.input_size, max_samples, seed, progress)
+    (height, width), (mh, mw) = samples.input_size, samples.margin
+    parts = []
+    for first in range(0, len(samples), model.batch_size):
+        crops = samples.crops[first:first + model.batch_size, mh:mh + height, mw:mw + width]
+        xy, score = model.predict(model.normalize(crops))
+        parts.append(map_to_awh(xy, score, model.joint_set)[0])
+    uv = crop_to_image(np.concatenate(parts), samples.to_image)
+    predicted = np.where(np.isnan(uv), samples.reported_uv, uv)
+    return len(samples), compare_errors(samples.reported_uv, predicted, samples.true_uv,
+                                        samples.inside, samples.visible, samples.snapped,
+                                        samples.swapped)

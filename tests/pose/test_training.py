@@ -153,6 +153,12 @@ def test_cli_trains_exports_and_reports(day: Path, tmp_path: Path) -> None:
         assert f"\n    {group} " in result.output
     assert f"wrote {out}" in result.output and out.is_file() and out.with_suffix(".pt").is_file()
     assert sorted(p.name for p in out.parent.iterdir()) == ["pose.onnx", "pose.pt"]
+    # The file measured through the inference core, on the crops inference cuts.
+    measured = CliRunner().invoke(cli, ["pose", "evaluate", "--model", str(out), "--from",
+                                        str(day), "--max-samples", "40", "--device", "cpu"],
+                                  catch_exceptions=False)
+    assert measured.exit_code == 0, measured.output
+    assert "on 40 person crops" in measured.output and "\n    failing " in measured.output
 
 
 def test_cli_without_2d_ground_truth_fails_in_one_line(tmp_path: Path) -> None:
