@@ -237,7 +237,8 @@ def fit_heatmap_net(samples: PoseSamples, *, epochs: int, seed: int, batch_size:
                                    / max(total - WARMUP_STEPS, 1)))
 
     schedule = torch.optim.lr_scheduler.LambdaLR(optimiser, rate)
-    deterministic = torch.are_deterministic_algorithms_enabled()
+    deterministic = (torch.are_deterministic_algorithms_enabled(),
+                     torch.is_deterministic_algorithms_warn_only_enabled())
     torch.use_deterministic_algorithms(True, warn_only=True)
     loss_mean = float("nan")
     try:
@@ -262,7 +263,7 @@ def fit_heatmap_net(samples: PoseSamples, *, epochs: int, seed: int, batch_size:
                 progress(f"epoch {epoch + 1}/{epochs}: loss {loss_mean * 1e3:.3f}e-3, "
                          f"{time.monotonic() - started:.0f} s")
     finally:
-        torch.use_deterministic_algorithms(deterministic)
+        torch.use_deterministic_algorithms(deterministic[0], warn_only=deterministic[1])
     return model.cpu().eval(), loss_mean
 
 

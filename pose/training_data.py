@@ -125,10 +125,13 @@ def _read_messages(folder: Path, aspect: float) -> _Messages:
     if not path.is_file():
         raise TrainingDataError(f"{folder}: no {JOINTS_2D} (simulate with `awh simulate "
                                 "--images` to get images with known 2D joints)")
-    table = pq.read_table(path).to_pydict()
+    # Columns as numpy arrays: a Python object per cell would cost gigabytes for a week.
+    read = pq.read_table(path)
+    table = {name: read.column(name).to_numpy(zero_copy_only=False) for name in read.column_names}
     k = len(JOINT_NAMES)
     n = len(table["joint"]) // k
-    if n == 0 or len(table["joint"]) != n * k or table["joint"][:k] != list(JOINT_NAMES):
+    if n == 0 or len(table["joint"]) != n * k \
+            or not (table["joint"].reshape(n, k) == np.array(JOINT_NAMES, object)).all():
         raise TrainingDataError(f"{path}: rows are not 15 joints per message in "
                                 f"{', '.join(JOINT_NAMES)} order")
 
@@ -137,8 +140,8 @@ def _read_messages(folder: Path, aspect: float) -> _Messages:
         return np.stack(cols, axis=-1) if len(cols) > 1 else cols[0]
 
     first = slice(0, n * k, k)
-    robots, recordings = table["robot"][first], table["recording"][first]
-    stamps, uuids = table["stamp_ns"][first], table["uuid"][first]
+    robots, recordings = table["robot"][first].tolist(), table["recording"][first].tolist()
+    stamps, uuids = table["stamp_ns"][first].tolist(), table["uuid"][first].tolist()
     reported = joints("reported_u", "reported_v")
     return _Messages(
         key=list(zip(robots, recordings, stamps, strict=True)),
