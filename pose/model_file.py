@@ -26,45 +26,38 @@ zero batch through the model so that the outputs are checked as they come, not a
 
 from __future__ import annotations
 
-import json
-import logging
 import math
-import zipfile
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from pose.crops import IMAGENET_MEAN, IMAGENET_STD
 from pose.decode import decode_heatmaps, decode_simcc
 from pose.errors import ModelFileError, PoseError
 from pose.joint_sets import JOINT_SETS, JointSet, joint_set_for
+from pose.runtimes import (
+    METADATA_FILE,
+    Runner,
+    first_line,
+    is_zip,
+    open_onnx,
+    open_torchscript,
+)
 
 __all__ = ["DEVICES", "MEAN", "METADATA_FILE", "STD", "PoseModel", "load_model"]
 
-logger = logging.getLogger(__name__)
-
-MEAN = (123.675, 116.28, 103.53)
+MEAN = tuple(float(m) for m in IMAGENET_MEAN)
 """mmpose's (and RTMPose's) RGB channel means, in 0..255 pixel values."""
 
-STD = (58.395, 57.12, 57.375)
+STD = tuple(float(s) for s in IMAGENET_STD)
 """mmpose's RGB channel standard deviations, in 0..255 pixel values."""
-
-METADATA_FILE = "awh.json"
-"""The TorchScript archive's extra file that holds the metadata."""
 
 DEVICES = ("auto", "cpu", "cuda")
 """Where a model runs; "auto" is CUDA when the runtime has it, else the CPU."""
 
-_METADATA_KEYS = ("joint_set", "input_size", "mean", "std", "output")
-_NOT_A_MODEL = (
-    "neither an ONNX model nor a TorchScript archive; train one with `awh pose train` "
-    "or export yours to ONNX"
-)
-
-# A chunk of the batch, float32 (n, 3, H, W), to the model's outputs as arrays.
-Runner = Callable[[NDArray[np.float32]], tuple[NDArray[np.float32], ...]]
 
 
 @dataclass(frozen=True)
@@ -207,8 +200,8 @@ def load_model(
         raise PoseError(f"batch_size={batch_size!r} should be an int >= 1")
     if not path.is_file():
         raise ModelFileError(path, "no such file" if not path.exists() else "not a file")
-    fmt = "torchscript" if _is_zip(path) else "onnx"
-    opened = _open_torchscript(path, device) if fmt == "torchscript" else _open_onnx(path, device)
+    fmt = "torchscript" if is_zip(path) else "onnx"
+    opened = open_torchscript(path, device) if fmt == "torchscript" else open_onnx(path, device)
     runner, used, fixed, declared, raw = opened
     meta = _parse_metadata(path, raw)
 
@@ -220,7 +213,7 @@ def load_model(
         raise
     except Exception as err:  # whatever the runtime raises, the file is what is wrong
         raise ModelFileError(
-            path, f"a zero batch of shape {probe.shape} does not run: {_first_line(err)}"
+            path, f"a zero batch of shape {probe.shape} does not run: {first_line(err)}"
         ) from err
     kind, k, split_ratio = _check_outputs(path, outputs, probe.shape, meta.output)
     name = joint_set or meta.joint_set
@@ -249,129 +242,6 @@ def load_model(
         runner=runner,
         output_shapes=tuple(out.shape[1:] for out in outputs),
     )
-
-
-def _is_zip(path: Path) -> bool:
-    """Whether the file is a zip archive: it starts with a local file header (as every archive
-    torch writes does) and has a central directory. The first test keeps an ONNX file whose
-    weights happen to hold the directory's signature near the end from passing for a zip."""
-    with path.open("rb") as file:
-        return file.read(4) == b"PK\x03\x04" and zipfile.is_zipfile(path)
-
-
-def _first_line(err: BaseException) -> str:
-    text = str(err).strip()
-    return text.splitlines()[0] if text else type(err).__name__
-
-
-def _use_cuda(device: str, available: bool) -> bool:
-    if device == "cuda" and not available:
-        logger.warning("CUDA was asked for but the runtime has none; running on the CPU")
-    return device != "cpu" and available
-
-
-def _open_onnx(
-    path: Path, device: str
-) -> tuple[Runner, str, int | None, tuple[int, int], dict[str, object]]:
-    """The runner, its device, the fixed N (or None), the declared (H, W) and the raw metadata."""
-    import onnx
-    import onnxruntime as ort
-
-    try:
-        proto = onnx.load(str(path), load_external_data=False)
-    except Exception as err:  # protobuf's and onnx's errors alike say "not ONNX"
-        raise ModelFileError(path, _NOT_A_MODEL) from err
-    if not proto.HasField("graph") or not proto.graph.node:
-        raise ModelFileError(path, _NOT_A_MODEL)
-    raw: dict[str, object] = {}
-    for prop in proto.metadata_props:
-        key = prop.key.removeprefix("awh.")
-        if prop.key.startswith("awh.") and key in _METADATA_KEYS:
-            try:
-                raw[key] = json.loads(prop.value)
-            except json.JSONDecodeError:
-                raw[key] = prop.value  # a bare name; _parse_metadata checks the type
-    del proto  # onnxruntime parses the file again; the weights need not be held twice
-
-    cuda = _use_cuda(device, "CUDAExecutionProvider" in ort.get_available_providers())
-    providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if cuda else None
-    try:
-        session = ort.InferenceSession(str(path), providers=providers or ["CPUExecutionProvider"])
-    except Exception as err:
-        raise ModelFileError(path, f"onnxruntime cannot load it: {_first_line(err)}") from err
-    used = "cuda" if session.get_providers()[0] == "CUDAExecutionProvider" else "cpu"
-
-    inputs = session.get_inputs()
-    if len(inputs) != 1:
-        names = ", ".join(repr(i.name) for i in inputs)
-        raise ModelFileError(
-            path, f"it has {len(inputs)} inputs ({names}); a pose model has one, (N, 3, H, W)"
-        )
-    image = inputs[0]
-    shape = list(image.shape)
-    if len(shape) != 4 or shape[1] != 3:
-        raise ModelFileError(
-            path, f"its input {image.name!r} has shape {shape}; expected (N, 3, H, W), RGB"
-        )
-    if not all(isinstance(d, int) and d > 0 for d in shape[2:]):
-        raise ModelFileError(
-            path, f"its input {image.name!r} has shape {shape}; export it with a fixed H and W"
-        )
-    if image.type != "tensor(float)":
-        raise ModelFileError(path, f"its input {image.name!r} is {image.type}; expected float32")
-    fixed = shape[0] if isinstance(shape[0], int) and shape[0] > 0 else None
-
-    def run(batch: NDArray[np.float32]) -> tuple[NDArray[np.float32], ...]:
-        return tuple(np.asarray(out) for out in session.run(None, {image.name: batch}))
-
-    return run, used, fixed, (shape[2], shape[3]), raw
-
-
-def _open_torchscript(
-    path: Path, device: str
-) -> tuple[Runner, str, int | None, None, dict[str, object]]:
-    """The runner, its device, no fixed N, no declared size and the raw metadata."""
-    with zipfile.ZipFile(path) as archive:
-        parts = {name.split("/")[1] for name in archive.namelist() if name.count("/") >= 1}
-    if "constants.pkl" not in parts or "code" not in parts:
-        raise ModelFileError(
-            path,
-            "a zip archive but not TorchScript (no constants.pkl and code/: torch.save's "
-            "weights?); save it with torch.jit.save or export it to ONNX",
-        )
-    import torch
-
-    used = "cuda" if _use_cuda(device, torch.cuda.is_available()) else "cpu"
-    extra = {METADATA_FILE: ""}
-    try:
-        module = torch.jit.load(str(path), map_location=used, _extra_files=extra)
-    except Exception as err:
-        raise ModelFileError(path, f"torch cannot load it: {_first_line(err)}") from err
-    module.eval()
-    raw: dict[str, object] = {}
-    text = extra[METADATA_FILE]
-    if text:
-        try:
-            loaded = json.loads(text)
-        except (json.JSONDecodeError, UnicodeDecodeError) as err:
-            raise ModelFileError(path, f"its {METADATA_FILE} is not JSON: {err}") from err
-        if not isinstance(loaded, dict):
-            raise ModelFileError(path, f"its {METADATA_FILE} should hold a JSON object")
-        raw = {k: v for k, v in loaded.items() if k in _METADATA_KEYS}
-
-    def run(batch: NDArray[np.float32]) -> tuple[NDArray[np.float32], ...]:
-        with torch.inference_mode():
-            out = module(torch.from_numpy(batch).to(used))
-        tensors = (out,) if isinstance(out, torch.Tensor) else out
-        if not isinstance(tensors, tuple | list) or not all(
-            isinstance(t, torch.Tensor) for t in tensors
-        ):
-            raise ModelFileError(
-                path, f"it returns {type(out).__name__}; expected a tensor or a tuple of two"
-            )
-        return tuple(t.detach().float().cpu().numpy() for t in tensors)
-
-    return run, used, None, None, raw
 
 
 def _parse_metadata(path: Path, raw: Mapping[str, object]) -> _Metadata:
