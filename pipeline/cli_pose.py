@@ -35,8 +35,10 @@ def pose() -> None:
               help="Train on at most N skeleton messages, drawn at random (default: all).")
 @click.option("--width", type=click.IntRange(min=2, max=64), default=12, show_default=True,
               help="Channels of the network's first level (its size grows with the square).")
+@click.option("--balance/--no-balance", default=True, show_default=True,
+              help="Draw people facing the camera as often as people facing away.")
 def pose_train(dirs: tuple[Path, ...], out: Path, epochs: int, seed: int, device: str,
-               max_samples: int | None, width: int) -> None:
+               max_samples: int | None, width: int, balance: bool) -> None:
     """Train the heatmap network on images with known 2D joints; write ONNX and TorchScript.
 
     A tenth of the tracks is held out, and the tracker's and the model's 2D errors on them are
@@ -46,7 +48,8 @@ def pose_train(dirs: tuple[Path, ...], out: Path, epochs: int, seed: int, device
     from pose.train import train_pose_model
 
     report = train_pose_model(list(dirs), out, epochs=epochs, seed=seed, device=device,
-                              max_samples=max_samples, width=width, progress=progress_log.info)
+                              max_samples=max_samples, width=width, balance=balance,
+                              progress=progress_log.info)
     click.echo(f"trained the pose network on {report.samples:,} person crops from "
                f"{', '.join(map(str, dirs))}")
     click.echo(f"  {report.epochs} epochs in {report.seconds:.0f} s on {report.device}, "

@@ -44,6 +44,25 @@ def failing_joints(snapped: np.ndarray, swapped: np.ndarray,
                                         & lateral_joints(names)[None, :])
 
 
+def facing_camera(true_uv: np.ndarray, names: Sequence[str] = JOINT_NAMES) -> np.ndarray:
+    """Which way each person faces, from the true shoulders' pixels.
+
+    Parameters
+    ----------
+    true_uv : ndarray of shape (n, k, 2)
+        True joints, image pixels.
+
+    Returns
+    -------
+    ndarray of float64, shape (n,)
+        1: towards the camera (the left shoulder on the image's right), 0: away, NaN: a
+        shoulder not in front of the camera.
+    """
+    left, right = names.index("left_shoulder"), names.index("right_shoulder")
+    du = true_uv[:, left, 0] - true_uv[:, right, 0]
+    return np.where(np.isfinite(du), (du > 0).astype(float), np.nan)
+
+
 def in_image(uv: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     """Whether each pixel is finite and inside an image of ``size`` = (height, width).
 
@@ -106,7 +125,8 @@ class ErrorComparison:
 
 
 #: The groups :func:`compare_errors` reports, in order.
-GROUPS = ("all", "visible", "failing", "failing_visible", "snapped", "swapped")
+GROUPS = ("all", "visible", "failing", "failing_visible", "snapped", "swapped", "facing_camera",
+          "facing_away")
 
 
 def compare_errors(reported_uv: np.ndarray, predicted_uv: np.ndarray, true_uv: np.ndarray,
@@ -130,7 +150,10 @@ def compare_errors(reported_uv: np.ndarray, predicted_uv: np.ndarray, true_uv: n
     dict of str to ErrorComparison
         ``all``: every counted joint; ``visible``: the visible ones; ``failing``: the failing
         ones (:func:`failing_joints`), ``failing_visible`` the visible of those; ``snapped``
-        and ``swapped``: the failing ones split by fault (lateral joints of swapped frames).
+        and ``swapped``: the failing ones split by fault (lateral joints of swapped frames);
+        ``facing_camera`` and ``facing_away``: every counted joint of the people facing each
+        way (:func:`facing_camera`), as a model that reads a side from the body's position
+        rather than from the face gets one of them wrong.
     """
     counted = np.asarray(inside, bool) & np.isfinite(reported_uv).all(axis=-1)
     visible = counted & np.asarray(visible, bool)
@@ -140,6 +163,9 @@ def compare_errors(reported_uv: np.ndarray, predicted_uv: np.ndarray, true_uv: n
     masks = {"all": counted, "visible": visible, "failing": counted & failing,
              "failing_visible": visible & failing, "snapped": counted & snapped_only,
              "swapped": counted & swapped_only}
+    facing = facing_camera(np.asarray(true_uv, float), names)
+    masks["facing_camera"] = counted & (facing == 1)[:, None]
+    masks["facing_away"] = counted & (facing == 0)[:, None]
     return {name: ErrorComparison(int(mask.sum()), joint_errors(reported_uv, true_uv, mask),
                                   joint_errors(predicted_uv, true_uv, mask))
             for name, mask in masks.items()}

@@ -23,7 +23,8 @@ import torch
 from ingest.msgs.definitions import JOINT_NAMES
 from pose.crops import normalise
 from pose.decode import crop_to_image, decode_heatmaps
-from pose.evaluation import ErrorComparison, compare_errors
+from pose.errors import PoseError
+from pose.evaluation import ErrorComparison, compare_errors, facing_camera
 from pose.export import export_model
 from pose.net import INPUT_SIZE, STRIDE, HeatmapNet, parameter_count
 from pose.training_data import PoseSamples, Progress, load_samples
@@ -198,7 +199,7 @@ def split_by_track(track: np.ndarray, share: float, seed: int) -> tuple[np.ndarr
         return np.flatnonzero(~held), np.flatnonzero(held)
     order = np.random.default_rng(seed).permutation(tracks)
     counts = np.array([(track == t).sum() for t in order])
-    chosen = order[: max(int(np.searchsorted(np.cumsum(counts), share * len(track))), 0) + 1]
+    chosen = order[: int(np.searchsorted(np.cumsum(counts), share * len(track))) + 1]
     held = np.isin(track, chosen)
     return np.flatnonzero(~held), np.flatnonzero(held)
 
@@ -207,13 +208,45 @@ def resolve_device(device: str) -> torch.device:
     """``auto`` (CUDA when present), ``cpu`` or ``cuda``."""
     if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if device not in ("cpu", "cuda"):
+        raise PoseError(f"device {device!r} should be auto, cpu or cuda")
+    if device == "cuda" and not torch.cuda.is_available():
+        raise PoseError("device 'cuda' was asked for, but this torch sees no CUDA GPU; "
+                        "use --device cpu or auto")
     return torch.device(device)
 
 
+def epoch_order(rng: np.random.Generator, facing: np.ndarray, balance: bool) -> np.ndarray:
+    """The samples of one epoch, as many as there are: a permutation, or (``balance``) drawn
+    with replacement so that people facing the camera and facing away come equally often.
+
+    Parameters
+    ----------
+    rng : numpy Generator
+    facing : ndarray of float, shape (n,)
+        :func:`pose.evaluation.facing_camera` (NaN: either way).
+    balance : bool
+    """
+    n = len(facing)
+    toward, away = facing == 1, facing == 0
+    if not balance or not toward.any() or not away.any():
+        return rng.permutation(n)
+    # Where most people turn their backs to the robot, the side of a joint is best guessed from
+    # where it lies: balanced, the network has to read the head's face or hair instead.
+    weight = np.where(toward, 0.5 / toward.sum(), np.where(away, 0.5 / away.sum(), 0.0))
+    unknown = ~(toward | away)
+    if unknown.any():
+        weight = 0.9 * weight + np.where(unknown, 0.1 / unknown.sum(), 0.0)
+    return rng.choice(n, n, replace=True, p=weight / weight.sum())
+
+
 def fit_heatmap_net(samples: PoseSamples, *, epochs: int, seed: int, batch_size: int = 32,
-                    width: int = 12, device: str = "auto", progress: Progress | None = None
-                    ) -> tuple[HeatmapNet, float]:
+                    width: int = 12, balance: bool = True, device: str = "auto",
+                    progress: Progress | None = None) -> tuple[HeatmapNet, float]:
     """Train a fresh :class:`HeatmapNet` on ``samples``; the same seed gives the same weights.
+
+    ``balance``: draw people facing the camera as often as people facing away
+    (:func:`epoch_order`).
 
     Returns
     -------
@@ -237,6 +270,7 @@ def fit_heatmap_net(samples: PoseSamples, *, epochs: int, seed: int, batch_size:
                                    / max(total - WARMUP_STEPS, 1)))
 
     schedule = torch.optim.lr_scheduler.LambdaLR(optimiser, rate)
+    facing = facing_camera(samples.true_uv)
     deterministic = (torch.are_deterministic_algorithms_enabled(),
                      torch.is_deterministic_algorithms_warn_only_enabled())
     torch.use_deterministic_algorithms(True, warn_only=True)
@@ -245,7 +279,7 @@ def fit_heatmap_net(samples: PoseSamples, *, epochs: int, seed: int, batch_size:
         model.train()
         for epoch in range(epochs):
             started, losses = time.monotonic(), []
-            order = rng.permutation(len(samples))
+            order = epoch_order(rng, facing, balance)
             for first in range(0, len(order), batch_size):
                 inputs, targets, weights = make_batch(samples, order[first:first + batch_size],
                                                       rng)
@@ -296,8 +330,8 @@ def evaluate(model: torch.nn.Module, samples: PoseSamples) -> dict[str, ErrorCom
 
 def train_pose_model(dirs: list[Path], out: Path, *, epochs: int = 8, seed: int = 0,
                      input_size: tuple[int, int] = INPUT_SIZE, batch_size: int = 32,
-                     max_samples: int | None = None, width: int = 12, device: str = "auto",
-                     progress: Progress | None = None) -> TrainingReport:
+                     max_samples: int | None = None, width: int = 12, balance: bool = True,
+                     device: str = "auto", progress: Progress | None = None) -> TrainingReport:
     """Read the simulator folders, train, hold out whole tracks, export ONNX and TorchScript.
 
     Parameters
@@ -313,6 +347,8 @@ def train_pose_model(dirs: list[Path], out: Path, *, epochs: int = 8, seed: int 
         Messages drawn at random before reading (None: all).
     width : int
         :class:`HeatmapNet` width.
+    balance : bool
+        People facing the camera drawn as often as people facing away (:func:`epoch_order`).
     device : str
         ``auto``, ``cpu`` or ``cuda``.
     progress : callable of str, optional
@@ -321,6 +357,7 @@ def train_pose_model(dirs: list[Path], out: Path, *, epochs: int = 8, seed: int 
     -------
     TrainingReport
     """
+    used = resolve_device(device)  # before minutes of reading, not after
     samples = load_samples(dirs, input_size, max_samples, seed, progress)
     train_index, held_index = split_by_track(samples.track, VALIDATION_SHARE, seed)
     train, held = samples.subset(train_index), samples.subset(held_index)
@@ -328,13 +365,14 @@ def train_pose_model(dirs: list[Path], out: Path, *, epochs: int = 8, seed: int 
         progress(f"training on {len(train)} crops, {len(held)} held out")
     started = time.monotonic()
     model, final_loss = fit_heatmap_net(train, epochs=epochs, seed=seed, batch_size=batch_size,
-                                        width=width, device=device, progress=progress)
+                                        width=width, balance=balance, device=device,
+                                        progress=progress)
     seconds = time.monotonic() - started
     errors = evaluate(model, held)
     onnx_path, script_path = export_model(model, out, input_size)
     return TrainingReport(len(train), len(held), epochs, seconds, final_loss,
                           parameter_count(model), errors, onnx_path, script_path,
-                          str(resolve_device(device)))
+                          str(used))
 
 
 def evaluate_model_file(path: Path, dirs: list[Path], *, max_samples: int | None = None,

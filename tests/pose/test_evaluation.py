@@ -11,6 +11,7 @@ from ingest.msgs.definitions import JOINT_NAMES
 from pose.evaluation import (
     ErrorComparison,
     compare_errors,
+    facing_camera,
     failing_joints,
     in_image,
     joint_errors,
@@ -60,3 +61,14 @@ def test_compare_errors_counts_joints_the_tracker_reported_inside_the_image() ->
     assert errors["visible"].joints == 26
     assert errors["failing"].joints == 1 + 12 and errors["snapped"].joints == 1
     assert errors["swapped"].joints == 12 and errors["failing_visible"].joints == 11
+
+
+def test_facing_is_read_from_which_side_the_left_shoulder_is_on() -> None:
+    uv = np.zeros((3, 15, 2))
+    left, right = JOINT_NAMES.index("left_shoulder"), JOINT_NAMES.index("right_shoulder")
+    uv[:, left, 0], uv[:, right, 0] = [300.0, 200.0, np.nan], [200.0, 300.0, 250.0]
+    facing = facing_camera(uv)
+    assert facing[:2].tolist() == [1.0, 0.0] and math.isnan(facing[2])
+    errors = compare_errors(uv, uv, uv, np.ones((3, 15), bool), np.ones((3, 15), bool),
+                            np.zeros((3, 15), bool), np.zeros(3, bool))
+    assert errors["facing_camera"].joints == errors["facing_away"].joints == 15  # not frame 2

@@ -17,11 +17,11 @@ from click.testing import CliRunner
 from ingest.msgs.definitions import JOINT_NAMES
 from pose.crops import IMAGENET_MEAN
 from pose.decode import crop_to_image, decode_heatmaps
-from pose.errors import TrainingDataError
+from pose.errors import PoseError, TrainingDataError
 from pose.export import export_model
 from pose.model_file import load_model
 from pose.net import STRIDE, HeatmapNet
-from pose.train import FLIP_ORDER, fit_heatmap_net, make_batch
+from pose.train import FLIP_ORDER, epoch_order, fit_heatmap_net, make_batch, resolve_device
 from pose.training_data import PoseSamples, load_samples, margin_of
 from simulate.api import SimulationParams, simulate
 
@@ -177,3 +177,17 @@ def test_a_folder_without_logs_is_named(day: Path, tmp_path: Path) -> None:
         (day / "ground_truth" / "joints_2d.parquet").read_bytes())
     with pytest.raises(TrainingDataError, match="no robot logs"):
         load_samples([tmp_path], SIZE, max_samples=50)
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has CUDA")
+def test_cuda_without_a_gpu_is_a_clear_error() -> None:
+    with pytest.raises(PoseError, match="sees no CUDA GPU"):
+        resolve_device("cuda")
+
+
+def test_balanced_epochs_draw_both_facings_alike() -> None:
+    facing = np.r_[np.ones(90), np.zeros(10)]
+    order = epoch_order(np.random.default_rng(0), facing, balance=True)
+    assert len(order) == 100 and 0.35 < facing[order].mean() < 0.65
+    plain = epoch_order(np.random.default_rng(0), facing, balance=False)
+    assert sorted(plain.tolist()) == list(range(100))
