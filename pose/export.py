@@ -18,7 +18,6 @@ import io
 import json
 import logging
 import os
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -50,9 +49,9 @@ def torchscript_path_of(path: Path) -> Path:
 def _replacing(path: Path):
     """A temporary path in ``path``'s folder, renamed to ``path`` if the block succeeds."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
-    os.close(fd)
-    temp = Path(name)
+    # Not mkstemp: its file is private (0600), and the model is for others to read. The writer
+    # creates this name with the usual permissions; the process id keeps two exports apart.
+    temp = path.with_name(f".{path.name}.{os.getpid()}.partial")
     try:
         yield temp
         os.replace(temp, path)

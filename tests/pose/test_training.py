@@ -114,6 +114,9 @@ def test_exported_files_match_torch_and_declare_themselves(tmp_path: Path) -> No
     onnx_path, script_path = export_model(model, tmp_path / "pose.onnx", SIZE)
     assert script_path == tmp_path / "pose.pt"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pose.onnx", "pose.pt"]
+    reference = tmp_path / "plain"
+    reference.touch()  # the model is as readable as any file the user writes, not private
+    assert onnx_path.stat().st_mode == script_path.stat().st_mode == reference.stat().st_mode
     x = torch.randn(3, 3, *SIZE)  # a batch size other than the export's example
     with torch.no_grad():
         expected = model(x).numpy()
