@@ -97,9 +97,13 @@ def _batches(path: Path, format: str, types: frozenset[str]) -> Iterator[Message
             yield batch
 
 
-def read_images(path: Path, format: str, wanted: dict[str, set[int]] | None = None
-                ) -> tuple[list[LoggedImage], dict[str, CameraInfo]]:
-    """The image messages of one source, and the intrinsics of its cameras.
+class ImageStream:
+    """The image messages of one source, read as a stream, and its cameras' intrinsics so far.
+
+    Iterating yields each wanted image in file order, undecoded, so that a day of images is
+    never held at once; :attr:`cameras` fills as the stream passes each camera's first
+    ``sensor_msgs/CameraInfo`` (logged beside its images, so it is there by the images after
+    the first few).
 
     Parameters
     ----------
@@ -110,6 +114,46 @@ def read_images(path: Path, format: str, wanted: dict[str, set[int]] | None = No
     wanted : dict of str to set of int, optional
         Per topic, the log times to keep (all of every image topic when None): the messages of
         other times are skipped before they are decoded.
+    """
+
+    def __init__(self, path: Path, format: str,
+                 wanted: dict[str, set[int]] | None = None) -> None:
+        self.path, self.format, self.wanted = path, format, wanted
+        self.cameras: dict[str, CameraInfo] = {}
+
+    def __iter__(self) -> Iterator[LoggedImage]:
+        decoders = Decoders()
+        for batch in _batches(self.path, self.format, IMAGE_TYPES | {CAMERA_INFO}):
+            conn = batch.connection
+            try:
+                decode = decoders.for_connection(conn)
+            except NoDefinitionError:
+                continue
+            if conn.msgtype == CAMERA_INFO:  # the first of a camera is enough
+                if len(batch.log_times):
+                    info = _camera_info(decode(_payload(batch, 0)))
+                    self.cameras.setdefault(info.frame_id, info)
+                continue
+            keep = self.wanted.get(conn.topic, set()) if self.wanted is not None else None
+            for i, log_time in enumerate(batch.log_times.tolist()):
+                if keep is not None and log_time not in keep:
+                    continue
+                message = decode(_payload(batch, i))
+                header = field(message, "header")
+                yield LoggedImage(
+                    conn.topic, log_time, stamp_ns(header),
+                    str(field(header, "frame_id", default="")).lstrip("/"), conn.msgtype,
+                    message)
+
+
+def read_images(path: Path, format: str, wanted: dict[str, set[int]] | None = None
+                ) -> tuple[list[LoggedImage], dict[str, CameraInfo]]:
+    """The image messages of one source, and the intrinsics of its cameras.
+
+    Parameters
+    ----------
+    path, format, wanted
+        As :class:`ImageStream`'s.
 
     Returns
     -------
@@ -118,30 +162,9 @@ def read_images(path: Path, format: str, wanted: dict[str, set[int]] | None = No
     cameras : dict of str to CameraInfo
         By frame id.
     """
-    decoders = Decoders()
-    images: list[LoggedImage] = []
-    cameras: dict[str, CameraInfo] = {}
-    for batch in _batches(path, format, IMAGE_TYPES | {CAMERA_INFO}):
-        conn = batch.connection
-        try:
-            decode = decoders.for_connection(conn)
-        except NoDefinitionError:
-            continue
-        if conn.msgtype == CAMERA_INFO:  # the first of a camera is enough
-            if len(batch.log_times):
-                info = _camera_info(decode(_payload(batch, 0)))
-                cameras.setdefault(info.frame_id, info)
-            continue
-        keep = wanted.get(conn.topic, set()) if wanted is not None else None
-        for i, log_time in enumerate(batch.log_times.tolist()):
-            if keep is not None and log_time not in keep:
-                continue
-            message = decode(_payload(batch, i))
-            header = field(message, "header")
-            images.append(LoggedImage(
-                conn.topic, log_time, stamp_ns(header),
-                str(field(header, "frame_id", default="")).lstrip("/"), conn.msgtype, message))
-    return images, cameras
+    stream = ImageStream(path, format, wanted)
+    images = list(stream)
+    return images, stream.cameras
 
 
 def _payload(batch: MessageBatch, i: int) -> bytes:

@@ -403,12 +403,14 @@ def _register_command_groups() -> None:
     from pipeline.cli_experiment import experiment
     from pipeline.cli_export import export
     from pipeline.cli_objects import objects
+    from pipeline.cli_refine import refine
     from pipeline.cli_report import report
 
     cli.add_command(check)
     cli.add_command(experiment)
     cli.add_command(export)
     cli.add_command(objects)
+    cli.add_command(refine)
     cli.add_command(report)
 
 

@@ -12,6 +12,7 @@ import dataclasses
 import difflib
 import itertools
 import json
+import math
 import tomllib
 import typing
 from dataclasses import fields
@@ -31,6 +32,7 @@ from pipeline.config_sections import (
     ObjectsSection,
     ObservationsSection,
     QSRSection,
+    RefineSection,
     VBSection,
     WarehouseSection,
 )
@@ -55,6 +57,7 @@ __all__ = [
     "ObjectsSection",
     "ObservationsSection",
     "QSRSection",
+    "RefineSection",
     "VBSection",
     "WarehouseSection",
     "changed_parameters",
@@ -77,6 +80,7 @@ _TYPE_NAMES = {
     bool: "true or false",
     list[str]: "a list of strings",
     list[float]: "a list of numbers",
+    list[int]: "a list of integers",
     dict[str, str]: "a table of strings",
     dict[str, dict[str, str]]: "a table of tables of strings",
 }
@@ -209,6 +213,7 @@ def validate(config: Config, source: str = "configuration") -> None:
              f"objects.source = {config.objects.source!r}; use manual or learned (static "
              "key objects), or tracked (moving objects only)")
     _validate_objects(config, source)
+    _validate_refine(config, source)
     _require(config.observations.gap_split_s > 0, source, "observations.gap_split_s must be > 0")
     _require(config.observations.tf_margin_s >= 0, source,
              f"observations.tf_margin_s = {config.observations.tf_margin_s} must be >= 0")
@@ -251,6 +256,26 @@ def _validate_objects(config: Config, source: str) -> None:
                           f"{err.expected}") from None
     _require(o.evaluation_radius_m > 0, source,
              f"objects.evaluation_radius_m = {o.evaluation_radius_m} must be > 0")
+
+
+def _validate_refine(config: Config, source: str) -> None:
+    from pose.joint_sets import JOINT_SETS
+
+    r = config.refine
+    _require(not r.joint_set or r.joint_set in JOINT_SETS, source,
+             f"refine.joint_set = {r.joint_set!r}; use one of {', '.join(JOINT_SETS)}, or "
+             "empty for the model file's own")
+    _require(not r.input_size or (len(r.input_size) == 2 and min(r.input_size) > 0), source,
+             f"refine.input_size = {r.input_size!r}; use [H, W] in pixels, or [] for the "
+             "model file's own")
+    _require(r.batch_size >= 1, source, f"refine.batch_size = {r.batch_size} must be >= 1")
+    _require(r.device in DEVICES, source,
+             f"refine.device = {r.device!r}; use auto, cpu or cuda")
+    _require(r.image_tolerance_s >= 0, source,
+             f"refine.image_tolerance_s = {r.image_tolerance_s} must be >= 0")
+    _require(r.padding > 0, source, f"refine.padding = {r.padding} must be > 0")
+    _require(math.isfinite(r.min_score), source,
+             f"refine.min_score = {r.min_score} must be a finite number")
 
 
 def segmentation_params(config: Config, seed: int = 0) -> SegmentationParams:

@@ -201,6 +201,27 @@ class VBSection:
 
 
 @dataclass(frozen=True)
+class RefineSection:
+    model: str = _param("", "2D pose model file (ONNX or TorchScript) `awh refine` runs on each "
+                        "tracked person's RGB crop; empty: none, and the nightly run refines "
+                        "nothing")
+    use: bool = _param(False, "the encoder reads the refined joints (refined_joints, from `awh "
+                       "refine`) rather than the tracker's (skeleton_joints)")
+    joint_set: str = _param("", "the model's joints (awh15, coco17, halpe26, body25, mpii16); "
+                            "empty: the model file's own, else found by its joint count")
+    input_size: list[int] = _param([], "[H, W] of the model's input, pixels; empty: the model "
+                                   "file's own")
+    min_score: float = _param(0.3, "a joint whose model score is under this keeps the "
+                              "tracker's position")
+    batch_size: int = _param(32, "person crops run through the model at once")
+    device: str = _param("auto", "where the model runs: auto (CUDA when present), cpu or cuda")
+    image_tolerance_s: float = _param(0.02, "an image is a skeleton message's when their header "
+                                      "stamps differ by at most this, seconds")
+    padding: float = _param(1.25, "a person's crop is the box of their projected joints grown "
+                            "by this factor")
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole configuration; ``Config()`` is the paper's defaults."""
 
@@ -212,3 +233,4 @@ class Config:
     codewords: CodewordsSection = field(default_factory=CodewordsSection)
     models: ModelsSection = field(default_factory=ModelsSection)
     vb: VBSection = field(default_factory=VBSection)
+    refine: RefineSection = field(default_factory=RefineSection)

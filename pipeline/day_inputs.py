@@ -29,6 +29,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from pipeline.config import Config
+from pipeline.errors import PipelineError
 from transforms.object_poses import ObjectPoses, ObjectRows, place_objects
 from transforms.observations import Frames, ObservationSpans, pivot_frames, split_observations
 from transforms.poses import MapPoses, RobotTrack, map_poses
@@ -274,8 +275,11 @@ def place_day(warehouse: Warehouse, config: Config, date: dt.date) -> DayPlaceme
     reads = list(warehouse.partition_files("skeleton_joints", date))
     recording_of_file = {f: s.recording for f, s in sources.items()}
     numbered = read_all(warehouse, "tracker_joints", ["file_id", "topic"])
+    joints = warehouse.read_partition("skeleton_joints", date)
+    if config.refine.use:
+        joints = with_refined_joints(warehouse, date, joints, reads)
     joints = join_split_tracks(
-        warehouse.read_partition("skeleton_joints", date), recording_of_file,
+        joints, recording_of_file,
         set(zip(numbered["file_id"].to_pylist(), numbered["topic"].to_pylist(), strict=True)),
         round(config.ingest.tracker_gap_s * 1e9))
     frames = pivot_frames(joints, recording_of_file)
@@ -293,6 +297,45 @@ def place_day(warehouse: Warehouse, config: Config, date: dt.date) -> DayPlaceme
                             object_rows(warehouse.read_partition("object_tracks", date)),
                             buffers, robots, height)
     return DayPlacement(frames, spans, placed, reads, objects)
+
+
+class NoRefinedJointsError(PipelineError):
+    def __init__(self, date: dt.date, problem: str) -> None:
+        super().__init__(f"refine.use is true but {problem}; run `awh refine --date {date}` "
+                         "(or set refine.use = false)")
+
+
+_JOINT_KEY = ["file_id", "topic", "log_time_ns", "uuid", "joint"]
+
+
+def with_refined_joints(warehouse: Warehouse, date: dt.date, joints: pa.Table,
+                        reads: list[Path]) -> pa.Table:
+    """``skeleton_joints`` rows with x, y, z of the date's ``refined_joints`` (``refine.use``).
+
+    Rows are matched on (file_id, topic, log_time_ns, uuid, joint) and keep their order; the
+    refined partition's files join ``reads``, so the transform's fingerprint says which joints
+    it read. A date without that partition, or whose skeletons were ingested again after it
+    was written (a row without its refined row), is an error naming the command to run.
+    """
+    files = warehouse.partition_files("refined_joints", date)
+    if not files:
+        raise NoRefinedJointsError(date, f"{date} has no refined_joints partition")
+    reads.extend(files)
+    refined = warehouse.read_partition("refined_joints", date, [*_JOINT_KEY, "x", "y", "z"])
+    right = refined.rename_columns([*_JOINT_KEY, "_x", "_y", "_z"]).append_column(
+        "_found", pa.array(np.ones(refined.num_rows, bool)))
+    left = joints.select(_JOINT_KEY).append_column(
+        "_row", pa.array(np.arange(joints.num_rows, dtype=np.int64)))
+    # A join does not keep row order: the row number puts it back.
+    joined = left.join(right, _JOINT_KEY, join_type="left outer").sort_by("_row")
+    if joined.num_rows != joints.num_rows or joined["_found"].null_count:
+        raise NoRefinedJointsError(
+            date, f"refined_joints of {date} does not match its skeleton_joints (ingested "
+            "again since?)")
+    for name in ("x", "y", "z"):
+        joints = joints.set_column(joints.schema.get_field_index(name), name,
+                                   joined[f"_{name}"].cast(pa.float64()))
+    return joints
 
 
 def object_rows(table: pa.Table) -> ObjectRows:

@@ -1,9 +1,10 @@
 """One night, every stage, under one lock (DESIGN §11): ``awh nightly --date D``.
 
 ingest (new sources in the inbox) -> learned key objects of D (when the configuration uses
-them) -> transform D -> the online model from D-1 -> activities -> the night's report ->
-catalog. Each stage is its own row in the run ledger; a failure stops the night with the stage
-named and the command that resumes it, and so does a stop (SIGTERM, :mod:`pipeline.signals`).
+them) -> refined joints of D (when it names a pose model, ``refine.model``) -> transform D ->
+the online model from D-1 -> activities -> the night's report -> catalog. Each stage is its
+own row in the run ledger; a failure stops the night with the stage named and the command that
+resumes it, and so does a stop (SIGTERM, :mod:`pipeline.signals`).
 ``awh backfill`` runs nights in order. Work grows with the night's data, not with the history:
 only D's partitions are read, plus the codebook and the previous snapshot.
 """
@@ -76,6 +77,12 @@ def _stages(config: Config, inbox: Path, executor: ExecutorSpec
         # The learned map of D feeds tomorrow's encoding (and tonight's when a day's sweeps
         # come before its people, as the robots record them in the morning).
         stages.insert(1, ("objects", lambda run, date: learn_objects(run, config, date)))
+    if config.refine.model:
+        from pipeline.refine import run_refine
+
+        # Before the transform, which reads the refined joints where refine.use says so.
+        stages.insert(len(stages) - 1,
+                      ("refine", lambda run, date: run_refine(run, config, date)))
     stages.append(("model", lambda run, date: run_model(run, config, date)))
     stages.append(("activities", lambda run, date: run_activities(run, config, date)))
     stages.append(("report", lambda run, date: _report(run.warehouse, config, date)))
@@ -92,8 +99,10 @@ def _report(warehouse: Warehouse, config: Config, date: dt.date) -> Path:
     return write_daily_report(warehouse, config, date)
 
 
-STAGES = ("ingest", "objects", "transform", "model", "activities", "report", "catalog")
-"""Every stage a night can have, in order (``objects`` only with learned key objects)."""
+STAGES = ("ingest", "objects", "refine", "transform", "model", "activities", "report",
+          "catalog")
+"""Every stage a night can have, in order (``objects`` only with learned key objects,
+``refine`` only with a pose model, ``refine.model``)."""
 
 
 def night_date(interval_end: dt.datetime, time_zone: str) -> dt.date:

@@ -330,6 +330,27 @@ _SPECS: tuple[TableSpec, ...] = (
     ),
     # Silver: derived by the pure transforms, one file per partition.
     TableSpec(
+        "refined_joints",
+        Layer.SILVER,
+        _schema(
+            *_STAMPED,
+            ("uuid", pa.string()),
+            ("joint", pa.string()),
+            ("x", pa.float64()),  # camera optical frame, metres: refined, or the tracker's
+            ("y", pa.float64()),
+            ("z", pa.float64()),  # the tracker's depth, always
+            ("u", pa.float64()),  # the pose model's pixel in the image; null where kept
+            ("v", pa.float64()),
+            ("score", pa.float32()),  # the model's score; null where it did not run
+            ("refined", pa.bool_()),
+            ("image_log_time_ns", pa.int64()),  # the image used; null where none
+            ("model", pa.string()),  # first 16 hex digits of the model file's SHA-256
+        ),
+        FileLayout.PER_PARTITION,
+        "skeleton_joints with each joint's pixel from a 2D pose model on the RGB frame "
+        "(awh refine)",
+    ),
+    TableSpec(
         "observations",
         Layer.SILVER,
         _schema(
