@@ -15,6 +15,13 @@ from onnx import TensorProto, helper
 from pose.errors import ModelFileError, PoseError
 from pose.model_file import MEAN, STD, load_model
 
+# torch 2.13 deprecates torch.jit, which TorchScript files need; its export warns of its own
+# internals. Neither is this module's to fix.
+pytestmark = [
+    pytest.mark.filterwarnings("ignore:`torch.jit:DeprecationWarning"),
+    pytest.mark.filterwarnings("ignore::FutureWarning"),
+]
+
 H, W = 32, 24  # the tiny models' input, pixels
 K = 15
 
@@ -113,6 +120,14 @@ def models(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         [dynamic_size],
         [out],
         [helper.make_node("Identity", ["image"], ["out"])],
+    )
+    reduced = helper.make_node("ReduceMean", ["image"], ["out"], keepdims=0, axes=[3])
+    paths["rank3"] = _tiny_onnx(folder / "rank3.onnx", [image], [out], [reduced])
+    outs = [helper.make_tensor_value_info(f"o{i}", TensorProto.FLOAT, None) for i in range(3)]
+    identities = [helper.make_node("Identity", ["image"], [f"o{i}"]) for i in range(3)]
+    paths["three_outputs"] = _tiny_onnx(folder / "three.onnx", [image], outs, identities)
+    paths["k3"] = _tiny_onnx(
+        folder / "k3.onnx", [image], [out], [helper.make_node("Identity", ["image"], ["out"])]
     )
     paths["garbage"] = folder / "garbage.onnx"
     paths["garbage"].write_bytes(np.random.default_rng(0).bytes(4096))
@@ -225,6 +240,9 @@ def test_torchscript_input_size_from_the_caller(models: dict) -> None:
         ("onnx", {"joint_set": "coco17"}, "it outputs 15 joints, but joint set 'coco17' has 17"),
         ("onnx", {"input_size": (64, 48)}, r"input_size is \(64, 48\) but its input is \(32, 24\)"),
         ("ts_simcc_bad", {}, r"SimCC split ratios differ: x 48/24 = 2, y 96/32 = 3"),
+        ("rank3", {}, r"output has shape \(2, 3, 32\); heatmaps are \(N, K, h, w\)"),
+        ("three_outputs", {}, "it has 3 outputs; a pose model has one"),
+        ("k3", {}, r"outputs 3 joints and no joint set has that many.*refine\.joint_set"),
     ],
 )
 def test_bad_model_files(models: dict, name: str, kwargs: dict, message: str) -> None:
@@ -249,7 +267,7 @@ def test_bad_metadata(models: dict, tmp_path: Path) -> None:
     prop = model.metadata_props.add()
     prop.key, prop.value = "awh.std", "[1, 0, 1]"
     onnx.save(model, str(tmp_path / "bad_std.onnx"))
-    with pytest.raises(ModelFileError, match="metadata std=.*above 0"):
+    with pytest.raises(ModelFileError, match=r"metadata std=.*above 0"):
         load_model(tmp_path / "bad_std.onnx", device="cpu")
     prop.value = "[1, 1, 1]"
     prop = model.metadata_props.add()
@@ -257,3 +275,24 @@ def test_bad_metadata(models: dict, tmp_path: Path) -> None:
     onnx.save(model, str(tmp_path / "bad_kind.onnx"))
     with pytest.raises(ModelFileError, match="output='simcc' but its outputs are heatmap"):
         load_model(tmp_path / "bad_kind.onnx", device="cpu")
+    prop.value = '"heatmap"'
+    prop = model.metadata_props.add()
+    prop.key, prop.value = "awh.joint_set", '"h36m"'  # a JSON string this time
+    onnx.save(model, str(tmp_path / "bad_set.onnx"))
+    with pytest.raises(ModelFileError, match=r"metadata joint_set='h36m' should be one of awh15"):
+        load_model(tmp_path / "bad_set.onnx", device="cpu")
+    prop.value = '"awh15"'
+    onnx.save(model, str(tmp_path / "good.onnx"))
+    assert load_model(tmp_path / "good.onnx", device="cpu").joint_set.name == "awh15"
+
+
+def test_torchscript_metadata_must_be_a_json_object(tmp_path: Path) -> None:
+    scripted = torch.jit.trace(HeatmapNet().eval(), torch.zeros(1, 3, H, W))
+    torch.jit.save(scripted, str(tmp_path / "list.pt"), _extra_files={"awh.json": "[32, 24]"})
+    with pytest.raises(ModelFileError, match=r"awh\.json should hold a JSON object"):
+        load_model(tmp_path / "list.pt", device="cpu")
+    meta = {"input_size": [H, W], "mean": [0, 0, 0], "std": [255, 255, 255]}
+    torch.jit.save(scripted, str(tmp_path / "unit.pt"), _extra_files={"awh.json": json.dumps(meta)})
+    model = load_model(tmp_path / "unit.pt", device="cpu")
+    np.testing.assert_array_equal(model.mean, 0.0)
+    np.testing.assert_array_equal(model.std, 255.0)
