@@ -76,6 +76,11 @@ def activity_warehouse_nightly():
         return _stage("objects", data_interval_end, params)
 
     @task
+    def refine(_previous: dict, data_interval_end=None, params=None) -> dict:
+        # Refines the night's joints with a pose model when the configuration names one.
+        return _stage("refine", data_interval_end, params)
+
+    @task
     def transform(_previous: dict, data_interval_end=None, params=None) -> dict:
         return _stage("transform", data_interval_end, params)
 
@@ -95,7 +100,7 @@ def activity_warehouse_nightly():
     def catalog(_previous: dict, data_interval_end=None, params=None) -> dict:
         return _stage("catalog", data_interval_end, params)
 
-    catalog(report(activities(model(transform(objects(ingest()))))))
+    catalog(report(activities(model(transform(refine(objects(ingest())))))))
 
 
 activity_warehouse_nightly()

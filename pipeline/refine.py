@@ -21,6 +21,7 @@ warning says so); no transform between them is applied.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import hashlib
 import logging
@@ -40,12 +41,14 @@ from pipeline.errors import PipelineError
 from pipeline.progress import StageProgress
 from pipeline.refine_people import DayMessages, PeopleBatch, day_messages, refine_batch
 from pipeline.workspace import StageRun
-from pose.merge import choose_joints, nearest_stamps
+from pose.merge import JointChoice, choose_joints, nearest_stamps
+from warehouse.lake import Warehouse
 from warehouse.ledger import fingerprint
 from warehouse.table_cache import read_all
 from warehouse.tables import TABLES
 
 if TYPE_CHECKING:
+    from ingest.images import CameraInfo, LoggedImage
     from pose.model_file import PoseModel
 
 log = logging.getLogger(__name__)
@@ -134,7 +137,7 @@ def _image_topic(rows: pa.Table, frames: set[str]) -> str | None:
     return min(counts, key=lambda t: (-min(counts[t][0], 1), -counts[t][1], t))
 
 
-def _source_rows(warehouse) -> dict[str, dict]:
+def _source_rows(warehouse: Warehouse) -> dict[str, dict]:
     rows = read_all(warehouse, "raw_files", ["file_id", "path", "format"]).to_pylist()
     return {r["file_id"]: r for r in rows}
 
@@ -173,7 +176,9 @@ def run_refine(run: StageRun, config: Config, date: dt.date,
     images = warehouse.read_partition("images", date)
     reads = warehouse.partition_files("skeleton_joints", date) \
         + warehouse.partition_files("images", date)
-    settings = {k: v for k, v in vars(params).items() if k not in ("use", "model", "device")}
+    # Where it runs and whether the encoder reads it do not change what refine writes.
+    settings = {k: v for k, v in dataclasses.asdict(params).items()
+                if k not in ("use", "model", "device")}
     run.input_fingerprint = fingerprint(sorted(str(p) for p in reads), summary.model, settings)
 
     day = day_messages(joints)
@@ -183,9 +188,9 @@ def run_refine(run: StageRun, config: Config, date: dt.date,
             ThreadPoolExecutor(min(8, os.cpu_count() or 1)) as pool:
         for file_id in sorted(set(day.file_id.tolist())):
             mine = np.flatnonzero(day.file_id == file_id)
-            work = _SourceWork(day, model, params.padding, summary, pool)
+            work = _SourceWork(day, model, params.padding, summary, pool, progress)
             work.run(mine, file_id, images, sources.get(file_id), tolerance)
-            progress.advance(len(mine), detail=f"{summary.crops:,} crops")
+            progress.advance(len(mine) - work.done, detail=f"{summary.crops:,} crops")
 
     choice = choose_joints(day.tracked, day.has_image, day.model_xyz, day.score,
                            params.min_score)
@@ -214,6 +219,9 @@ class _SourceWork:
     padding: float
     summary: RefineSummary
     pool: ThreadPoolExecutor
+    progress: StageProgress
+    done: int = 0
+    """Messages of the source run through the model so far (the progress shown)."""
 
     def run(self, mine: np.ndarray, file_id: str, images: pa.Table, source: dict | None,
             tolerance_ns: int) -> None:
@@ -256,13 +264,16 @@ class _SourceWork:
             _warn(summary, f"{file_id}: no camera_info for frame(s) {sorted(batch.frames())}: "
                   f"{batch.n_people} skeleton messages keep the tracker's joints")
 
-    def _run(self, items: list) -> None:
+    def _run(self, items: list[tuple[LoggedImage, list[int], CameraInfo]]) -> None:
         started = time.monotonic()
         outcome = refine_batch(items, self.day, self.model, self.padding, self.pool)
         self.summary.crops += outcome.crops
         for problem in outcome.problems:
             _warn(self.summary, problem)
         self.summary.model_seconds += time.monotonic() - started
+        people = sum(len(messages) for _, messages, _ in items)
+        self.done += people
+        self.progress.advance(people, detail=f"{self.summary.crops:,} crops")
 
 
 def _warn(summary: RefineSummary, text: str) -> None:
@@ -270,7 +281,8 @@ def _warn(summary: RefineSummary, text: str) -> None:
     summary.warnings.append(text)
 
 
-def refined_table(joints: pa.Table, day: DayMessages, choice, model: str) -> pa.Table:
+def refined_table(joints: pa.Table, day: DayMessages, choice: JointChoice, model: str
+                  ) -> pa.Table:
     """The ``refined_joints`` rows: one per ``skeleton_joints`` row, in its order."""
     msg, slot = day.row_message, day.row_joint
     known = slot >= 0

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyarrow as pa
@@ -21,6 +22,9 @@ from pose.decode import crop_to_image
 from pose.joint_sets import map_to_awh
 from pose.merge import tracked_joints
 from warehouse.tables import JOINT_NAMES
+
+if TYPE_CHECKING:
+    from pose.model_file import PoseModel
 
 N_JOINTS = len(JOINT_NAMES)
 
@@ -175,7 +179,8 @@ def _decode(image: LoggedImage) -> np.ndarray | ImageDecodeError:
 
 
 def refine_batch(items: list[tuple[LoggedImage, list[int], CameraInfo]], day: DayMessages,
-                 model, padding: float, pool: Executor | None = None) -> BatchOutcome:
+                 model: PoseModel, padding: float, pool: Executor | None = None
+                 ) -> BatchOutcome:
     """Run ``model`` on the people of ``items`` and store its joints in ``day``.
 
     Parameters

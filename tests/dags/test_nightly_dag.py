@@ -47,8 +47,8 @@ def test_dag_loads_with_its_schedule(tmp_path: Path) -> None:
         assert isinstance(dag.timetable, CronDataIntervalTimetable)
         assert dag.catchup and dag.max_active_runs == 1
         ids = [t.task_id for t in dag.topological_sort()]
-        assert ids == ["ingest", "objects", "transform", "model", "activities", "report",
-                       "catalog"], ids
+        assert ids == ["ingest", "objects", "refine", "transform", "model", "activities",
+                       "report", "catalog"], ids
         assert dag.get_task("model").depends_on_past
         assert all(t.retries == 2 for t in dag.tasks)
         print("ok")
