@@ -13,7 +13,9 @@ import dataclasses
 import datetime as dt
 import hashlib
 import json
+import re
 import shutil
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +27,8 @@ import pytest
 from onnx import TensorProto, helper
 
 from pipeline.cli import main
-from pipeline.config import load_config, to_toml
-from pipeline.errors import PipelineError
+from pipeline.config import config_from_dict, load_config, to_toml
+from pipeline.errors import ConfigError, PipelineError
 from pipeline.refine import model_id, run_refine
 from pipeline.transform import run_transform
 from pipeline.workspace import stage_run
@@ -307,3 +309,19 @@ def test_the_night_refines_before_it_transforms(built: Built) -> None:
     assert json.loads(refine["output_rows"]) == {"refined_joints": _tables(built.wh)[0].num_rows}
     assert refine["input_fingerprint"] == _fingerprints(built.wh, "refine")[0]
 
+
+
+@pytest.mark.parametrize("text, message", [
+    ("batch_size = 0", "refine.batch_size = 0 must be >= 1"),
+    ('joint_set = "coco18"', "refine.joint_set = 'coco18'; use one of awh15, coco17"),
+    ("input_size = [64]", "refine.input_size = [64]; use [H, W]"),
+    ('input_size = ["a", "b"]', "refine.input_size must be a list of integers"),
+    ('device = "tpu"', "refine.device = 'tpu'; use auto, cpu or cuda"),
+    ("image_tolerance_s = -1", "refine.image_tolerance_s = -1.0 must be >= 0"),
+    ("use = 1", "refine.use must be true or false"),
+])
+def test_the_refine_configuration_is_checked(text: str, message: str) -> None:
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        config_from_dict(tomllib.loads(f"[refine]\n{text}\n"))
+    assert config_from_dict(tomllib.loads("[refine]\ninput_size = [256, 192]\n")) \
+        .refine.input_size == [256, 192]
