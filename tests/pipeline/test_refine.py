@@ -249,6 +249,27 @@ def test_a_min_score_above_every_peak_keeps_everything(built: Built, tmp_path: P
     assert summary.kept_no_image == 0
 
 
+def test_a_model_trained_by_awh_pose_train(built: Built, tmp_path: Path) -> None:
+    """The network ``awh pose train`` exports, trained for seconds on the same day: whatever
+    it learned, kept joints are the tracker's and refined ones its pixels at their depth."""
+    trained = tmp_path / "trained.onnx"
+    invoke_awh("pose", "train", "--from", str(built.logs), "--out", str(trained), "--epochs",
+               "1", "--max-samples", "120", "--width", "4", "--device", "cpu",
+               warehouse=built.wh.root)
+    wh = _copy(built, tmp_path)
+    output = invoke_awh("refine", "--date", DATE.isoformat(), "--model", str(trained),
+                        warehouse=wh.root).output
+    skeleton, refined = _tables(wh)
+    assert refined.num_rows == skeleton.num_rows and f"model {model_id(trained)}" in output
+    flags = refined["refined"].to_numpy(zero_copy_only=False)
+    _assert_kept(skeleton, refined, ~flags)
+    chosen = refined.filter(pa.array(flags))
+    uv = np.stack([chosen["u"].to_numpy(), chosen["v"].to_numpy()], axis=1)
+    np.testing.assert_allclose(project(_xyz(chosen), _camera()), uv, atol=1e-6, rtol=0)
+    assert (chosen["score"].to_numpy() >= MIN_SCORE).all()
+    assert not (flags & ~_tracked(skeleton)).any()
+
+
 def test_the_transform_reads_refined_joints_only_when_told(built: Built, tmp_path: Path) -> None:
     # refine.use = false (the default): what the transform wrote before refine existed.
     invoke_awh("transform", "--date", DATE.isoformat(), warehouse=built.wh.root)
