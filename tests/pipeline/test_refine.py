@@ -28,6 +28,7 @@ from onnx import TensorProto, helper
 
 from pipeline.cli import main
 from pipeline.config import config_from_dict, load_config, to_toml
+from pipeline.day_inputs import with_refined_joints
 from pipeline.errors import ConfigError, PipelineError
 from pipeline.refine import model_id, run_refine
 from pipeline.transform import run_transform
@@ -37,7 +38,7 @@ from simulate.api import SimulationParams, simulate
 from simulate.geometry import CameraModel
 from warehouse.lake import Warehouse
 from warehouse.ledger import RunLedger
-from warehouse.tables import JOINT_NAMES
+from warehouse.tables import JOINT_NAMES, TABLES
 
 from ..conftest import invoke_awh
 
@@ -346,3 +347,35 @@ def test_the_refine_configuration_is_checked(text: str, message: str) -> None:
         config_from_dict(tomllib.loads(f"[refine]\n{text}\n"))
     assert config_from_dict(tomllib.loads("[refine]\ninput_size = [256, 192]\n")) \
         .refine.input_size == [256, 192]
+
+
+def _skeleton_rows(n_messages: int) -> pa.Table:
+    rows = [{"file_id": "f", "topic": "/s", "log_time_ns": t, "stamp_ns": t, "uuid": "p",
+             "user_id": 1, "frame_id": "cam", "joint": joint, "x": float(t), "y": 0.5,
+             "z": 2.0 + k, "confidence": 1.0}
+            for t in range(n_messages) for k, joint in enumerate(JOINT_NAMES)]
+    return pa.Table.from_pylist(rows, schema=TABLES["skeleton_joints"].schema)
+
+
+def test_refined_joints_replace_xyz_by_key_in_row_order(warehouse: Warehouse) -> None:
+    skeleton = _skeleton_rows(3)
+    moved = {name: skeleton[name] for name in ("file_id", "topic", "log_time_ns",
+                                                "stamp_ns", "uuid", "joint")}
+    refined = pa.table({**moved, "x": pc.add(skeleton["x"], 10.0), "y": skeleton["y"],
+                        "z": skeleton["z"]})
+    order = pa.array(np.random.default_rng(0).permutation(refined.num_rows))
+    full = refined.take(order)  # a partition need not be in skeleton_joints' order
+    others = [n for n in TABLES["refined_joints"].schema.names if n not in full.column_names]
+    for name in others:
+        full = full.append_column(name, pa.nulls(full.num_rows,
+                                                 TABLES["refined_joints"].schema.field(name).type))
+    warehouse.write_partition("refined_joints", DATE, full.select(
+        TABLES["refined_joints"].schema.names).cast(TABLES["refined_joints"].schema))
+    reads: list[Path] = []
+    got = with_refined_joints(warehouse, DATE, skeleton, reads)
+    assert got["x"].to_pylist() == [x + 10.0 for x in skeleton["x"].to_pylist()]
+    assert got.drop_columns(["x"]).equals(skeleton.drop_columns(["x"]))
+    assert reads == warehouse.partition_files("refined_joints", DATE)
+    # Skeletons ingested again since: a row without its refined row.
+    with pytest.raises(PipelineError, match="does not match its skeleton_joints"):
+        with_refined_joints(warehouse, DATE, _skeleton_rows(4), [])
