@@ -91,11 +91,14 @@ def exp1(state, objects: str | None, config_name: str | None, seeds: tuple[int, 
 
 
 @experiment.command("refined")
+@click.option("--truth", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              default=None, metavar="FILE", help="The simulator's ground_truth/joints_2d.parquet:"
+              " also measure the refined joints' 2D error against the true joints.")
 @seeds_option
 @executor_options
 @click.pass_obj
-def refined(state, seeds: tuple[int, ...] | None, workers: int, executor_kind: str,
-            scheduler: str | None) -> None:
+def refined(state, truth: Path | None, seeds: tuple[int, ...] | None, workers: int,
+            executor_kind: str, scheduler: str | None) -> None:
     """Table 1 on the tracker's joints beside Table 1 on the refined joints (`awh refine`)."""
     from pipeline.experiments.joints import run_exp1_joints
     from pipeline.experiments.report import joints_lines
@@ -104,7 +107,7 @@ def refined(state, seeds: tuple[int, ...] | None, workers: int, executor_kind: s
     warehouse, config = _open(state)
     with stage_run(warehouse, "experiment_refined") as run:
         result = run_exp1_joints(run, config, executor_spec(executor_kind, workers, scheduler),
-                                 seeds=seeds)
+                                 seeds=seeds, truth=truth)
     _echo_lines(joints_lines(result))
 
 

@@ -272,4 +272,11 @@ def joints_lines(result: JointsResult) -> list[str]:
             text = " | ".join(v.text(digits=2) if v.n else "-" for v in pair)
             cells.append(f"{text:>{2 * width + 3}}")
         lines.append(f"  {metric:<14}" + "".join(cells))
+    if result.pixel_errors is not None:
+        lines += ["mean 2D error against the true joints, pixels (failing: snapped hands, and "
+                  "the left and right joints of frames the tracker mirrored):",
+                  f"  {'joints':<16}{'count':>9}{'tracker':>9}{'refined':>9}{'reduction':>11}"]
+        for group, errors in result.pixel_errors.items():
+            lines.append(f"  {group:<16}{errors.joints:>9,}{errors.tracker_px:>9.1f}"
+                         f"{errors.model_px:>9.1f}{errors.reduction:>11.0%}")
     return _with_seeds(lines, tracker.seeds)
