@@ -253,7 +253,7 @@ def vb_study_lines(result: VBStudyResult) -> list[str]:
 def joints_lines(result: JointsResult) -> list[str]:
     """Table 1 on the tracker's joints beside Table 1 on the refined joints."""
     tracker, refined = result.results["tracker"], result.results["refined"]
-    width = 16 if len(tracker.seeds) < 2 else 20
+    width = 15 if len(tracker.seeds) < 2 else 31  # a cell holds two values (and their ±)
     lines = [f"experiment 1 on the tracker's joints and on the refined joints: "
              f"{tracker.n_documents} clip documents, {tracker.n_labels} labels, "
              f"{tracker.objects} key objects; codebook {tracker.codebook:,} / {refined.codebook:,}"
@@ -261,16 +261,16 @@ def joints_lines(result: JointsResult) -> list[str]:
              f"filter; stored under {tracker.date}",
              f"  the {result.encoded_in_memory} joints' clips encoded in memory; cells: tracker"
              " | refined",
-             f"  {'metric':<14}" + "".join(f"{TITLES[m]:>{2 * width + 3}}" for m in METHODS)]
+             f"  {'metric':<14}" + "".join(f"{TITLES[m]:>{width}}" for m in METHODS)]
     for metric in ("v_measure", "homogeneity", "completeness", "nmi", "accuracy"):
         cells = []
         for method in METHODS:
             if metric == "accuracy" and method == "random":
-                cells.append(f"{'-':>{2 * width + 3}}")
+                cells.append(f"{'-':>{width}}")
                 continue
             pair = [metric_values(r.results[method], metric) for r in (tracker, refined)]
             text = " | ".join(v.text(digits=2) if v.n else "-" for v in pair)
-            cells.append(f"{text:>{2 * width + 3}}")
+            cells.append(f"{text:>{width}}")
         lines.append(f"  {metric:<14}" + "".join(cells))
     if result.pixel_errors is not None:
         lines += ["mean 2D error against the true joints, pixels (failing: snapped hands, and "
