@@ -15,13 +15,14 @@ import torch
 from click.testing import CliRunner
 
 from ingest.msgs.definitions import JOINT_NAMES
+from pose.augment import FLIP_ORDER, make_batch
 from pose.crops import IMAGENET_MEAN
 from pose.decode import crop_to_image, decode_heatmaps
 from pose.errors import PoseError, TrainingDataError
 from pose.export import export_model
 from pose.model_file import load_model
 from pose.net import STRIDE, HeatmapNet
-from pose.train import FLIP_ORDER, epoch_order, fit_heatmap_net, make_batch, resolve_device
+from pose.train import epoch_order, fit_heatmap_net, resolve_device
 from pose.training_data import PoseSamples, load_samples, margin_of
 from simulate.api import SimulationParams, simulate
 
