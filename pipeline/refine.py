@@ -12,21 +12,25 @@ stream and decoded a batch at a time, so a day of 20,000 frames is never held de
 skeleton message's image is the one of the same source whose header stamp is nearest its own,
 within ``refine.image_tolerance_s``.
 
-The RGB camera is taken as registered to the depth camera the skeletons are in (one optical
-frame: the simulator's camera, OpenNI with depth registration on): the tracker's joints are
-projected with the image's intrinsics, and the model's pixels back-projected with them. Where
-the skeleton's frame differs from the image's, the frames are still taken as registered (a
-warning says so); no transform between them is applied.
+The tracker's joints are projected with the intrinsics of the image's camera, and the model's
+pixels back-projected with them. Where the skeletons are in the image's own optical frame (the
+simulator's camera, OpenNI with depth registration on), a refined joint keeps the tracker's z
+exactly. Where they are in another frame (a depth camera beside the RGB one), the source's tf
+(static and dynamic, as the transform stage reads it) takes them into the image's frame at
+each message's stamp, the joint keeps its depth there, and comes back; where tf has no path
+between the two frames they are taken as registered, and a warning says so.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import datetime as dt
+import functools
 import hashlib
 import logging
 import os
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,11 +41,13 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from pipeline.config import Config
+from pipeline.day_inputs import day_buffers
 from pipeline.errors import PipelineError
 from pipeline.progress import StageProgress
 from pipeline.refine_people import DayMessages, PeopleBatch, day_messages, refine_batch
 from pipeline.workspace import StageRun
 from pose.merge import JointChoice, choose_joints, nearest_stamps
+from transforms.tf_buffer import TransformBuffer, TransformError
 from warehouse.lake import Warehouse
 from warehouse.ledger import fingerprint
 from warehouse.table_cache import read_all
@@ -174,8 +180,8 @@ def run_refine(run: StageRun, config: Config, date: dt.date,
     warehouse = run.warehouse
     joints = warehouse.read_partition("skeleton_joints", date)
     images = warehouse.read_partition("images", date)
-    reads = warehouse.partition_files("skeleton_joints", date) \
-        + warehouse.partition_files("images", date)
+    reads = [p for table in ("skeleton_joints", "images", "tf")
+             for p in warehouse.partition_files(table, date)]
     # Where it runs and whether the encoder reads it do not change what refine writes.
     settings = {k: v for k, v in dataclasses.asdict(params).items()
                 if k not in ("use", "model", "device")}
@@ -184,11 +190,18 @@ def run_refine(run: StageRun, config: Config, date: dt.date,
     day = day_messages(joints)
     tolerance = round(params.image_tolerance_s * 1e9)
     sources = _source_rows(warehouse)
+
+    @functools.cache
+    def transforms() -> tuple[dict[str, str], dict[str, TransformBuffer]]:
+        # Read only for a day whose skeletons and images are in different frames.
+        spans, buffers = day_buffers(warehouse, config, date, set(day.file_id.tolist()))
+        return {f: span.recording for f, span in spans.items()}, buffers
     with StageProgress(f"refine {date}", day.n_messages, "messages") as progress, \
             ThreadPoolExecutor(min(8, os.cpu_count() or 1)) as pool:
         for file_id in sorted(set(day.file_id.tolist())):
             mine = np.flatnonzero(day.file_id == file_id)
-            work = _SourceWork(day, model, params.padding, summary, pool, progress)
+            work = _SourceWork(day, model, params.padding, summary, pool, progress,
+                               transforms)
             work.run(mine, file_id, images, sources.get(file_id), tolerance)
             progress.advance(len(mine) - work.done, detail=f"{summary.crops:,} crops")
 
@@ -220,6 +233,8 @@ class _SourceWork:
     summary: RefineSummary
     pool: ThreadPoolExecutor
     progress: StageProgress
+    transforms: Callable[[], tuple[dict[str, str], dict[str, TransformBuffer]]]
+    """The recording of each source and the transform buffer of each recording."""
     done: int = 0
     """Messages of the source run through the model so far (the progress shown)."""
 
@@ -246,8 +261,7 @@ class _SourceWork:
             return
         image_frames = {(f or "").lstrip("/") for f in rows["frame_id"].to_pylist()}
         if not image_frames <= frames:
-            _warn(summary, f"{file_id}: skeletons in {sorted(frames)}, images in "
-                  f"{sorted(image_frames)}: taken as registered (no transform applied)")
+            self._frame_transforms(matched, file_id, image_frames)
         people: dict[int, list[int]] = {}
         log_times = rows["log_time_ns"].to_numpy()[which]
         for message, log_time in zip(matched.tolist(), log_times.tolist(), strict=True):
@@ -263,6 +277,30 @@ class _SourceWork:
         if batch.n_people:
             _warn(summary, f"{file_id}: no camera_info for frame(s) {sorted(batch.frames())}: "
                   f"{batch.n_people} skeleton messages keep the tracker's joints")
+
+    def _frame_transforms(self, matched: np.ndarray, file_id: str,
+                          image_frames: set[str]) -> None:
+        """Where the skeletons are in another frame than the images' camera, the transform
+        between the two from the source's tf, at each message's stamp; where tf has none, the
+        frames are taken as registered, with a warning."""
+        day = self.day
+        (image_frame,) = image_frames if len(image_frames) == 1 else (None,)
+        recording_of, buffers = self.transforms()
+        buffer = buffers.get(recording_of.get(file_id, file_id))
+        for frame in sorted(set(day.frame_id[matched].tolist()) - {image_frame}):
+            mine = matched[day.frame_id[matched] == frame]
+            try:
+                if image_frame is None or buffer is None:
+                    raise TransformError("no transform buffer")
+                rigid = buffer.lookup(image_frame, frame, day.stamp_ns[mine])
+            except TransformError as err:
+                _warn(self.summary, f"{file_id}: skeletons in {frame!r}, images in "
+                      f"{sorted(image_frames)}, and no transform between them ({err}): taken "
+                      "as registered")
+                continue
+            day.to_image[mine, :, :3] = rigid.rotation.as_matrix()
+            day.to_image[mine, :, 3] = rigid.translation
+            day.framed[mine] = True
 
     def _run(self, items: list[tuple[LoggedImage, list[int], CameraInfo]]) -> None:
         started = time.monotonic()
@@ -292,8 +330,9 @@ def refined_table(joints: pa.Table, day: DayMessages, choice: JointChoice, model
     def kept_or(name: str, axis: int) -> pa.Array:
         values = joints[name].to_numpy(zero_copy_only=False).astype(np.float64)
         tracker_null = joints[name].is_null().to_numpy(zero_copy_only=False)
-        if axis < 2:  # z is the tracker's depth, refined or not
-            values = np.where(refined, day.model_xyz[msg, safe, axis], values)
+        # The depth is the tracker's: z itself where skeleton and image share a frame.
+        moves = refined & (day.framed[msg] if axis == 2 else True)
+        values = np.where(moves, day.model_xyz[msg, safe, axis], values)
         return pa.array(values, pa.float64(), mask=tracker_null & ~refined)
 
     def model_column(values: np.ndarray, where: np.ndarray, dtype: pa.DataType) -> pa.Array:

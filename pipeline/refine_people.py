@@ -56,6 +56,12 @@ class DayMessages:
         Those pixels undistorted and back-projected at the tracker's depth, metres.
     score : ndarray of float64, shape (m, 15)
         The model's scores; NaN where it did not run.
+    framed : ndarray of bool, shape (m,)
+        The skeleton is in another frame than its image's camera, and ``to_image`` takes it
+        there (false: the two are one frame, registered).
+    to_image : ndarray of float64, shape (m, 3, 4)
+        Where ``framed``, the rigid transform [R | t] from the skeleton's frame to the image's
+        camera frame at the message's stamp.
     """
 
     file_id: np.ndarray
@@ -70,6 +76,8 @@ class DayMessages:
     model_uv: np.ndarray = field(init=False)
     model_xyz: np.ndarray = field(init=False)
     score: np.ndarray = field(init=False)
+    framed: np.ndarray = field(init=False)
+    to_image: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
         m = len(self.file_id)
@@ -78,6 +86,8 @@ class DayMessages:
         self.model_uv = np.full((m, N_JOINTS, 2), np.nan)
         self.model_xyz = np.full((m, N_JOINTS, 3), np.nan)
         self.score = np.full((m, N_JOINTS), np.nan)
+        self.framed = np.zeros(m, bool)
+        self.to_image = np.zeros((m, 3, 4))
 
     @property
     def n_messages(self) -> int:
@@ -171,6 +181,16 @@ class BatchOutcome:
     problems: list[str]
 
 
+def _apply(rigid: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Points (n, k, 3) through rigid transforms [R | t] of shape (n, 3, 4)."""
+    return np.einsum("nij,nkj->nki", rigid[:, :, :3], points) + rigid[:, None, :, 3]
+
+
+def _inverse(rigid: np.ndarray) -> np.ndarray:
+    rotation = np.swapaxes(rigid[:, :, :3], 1, 2)
+    return np.concatenate([rotation, -rotation @ rigid[:, :, 3:]], axis=2)
+
+
 def _decode(image: LoggedImage) -> np.ndarray | ImageDecodeError:
     try:
         return image.rgb()
@@ -223,13 +243,18 @@ def refine_batch(items: list[tuple[LoggedImage, list[int], CameraInfo]], day: Da
         camera = cameras[int(image_index[np.flatnonzero(frame_of == frame)[0]])]
         pick = frame_of == frame
         mine, where = message_index[pick], image_index[pick]
-        uv = project(day.xyz[mine], camera.k)
+        xyz = day.xyz[mine]
+        moved = day.framed[mine]
+        if moved.any():  # into the camera's frame, where the image's depth is measured
+            xyz = xyz.copy()
+            xyz[moved] = _apply(day.to_image[mine][moved], xyz[moved])
+        uv = project(xyz, camera.k)
         boxes = person_boxes(uv, day.tracked[mine] & np.isfinite(uv).all(axis=-1),
                              aspect=width / height, padding=padding)
         ok = np.isfinite(boxes).all(axis=1)  # a person with no tracked joint has no box
         if not ok.any():
             continue
-        mine, where, boxes = mine[ok], where[ok], boxes[ok]
+        mine, where, boxes, xyz, moved = mine[ok], where[ok], boxes[ok], xyz[ok], moved[ok]
         cut, to_image = crop_people(rgbs, where, boxes, (height, width))
         xy, score = model.predict(normalise(cut, model.mean, model.std))
         xy, score = map_to_awh(xy, score, model.joint_set)
@@ -239,7 +264,10 @@ def refine_batch(items: list[tuple[LoggedImage, list[int], CameraInfo]], day: Da
             ideal = undistort_points(in_image, camera.k, camera.d,
                                      camera.distortion_model or "plumb_bob")
         day.model_uv[mine] = in_image
-        day.model_xyz[mine] = backproject(ideal, day.xyz[mine][..., 2], camera.k)
+        back = backproject(ideal, xyz[..., 2], camera.k)
+        if moved.any():  # and back into the skeleton's frame
+            back[moved] = _apply(_inverse(day.to_image[mine][moved]), back[moved])
+        day.model_xyz[mine] = back
         day.score[mine] = score
         day.has_image[mine] = True
         crops += len(mine)

@@ -25,6 +25,7 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import pytest
 from onnx import TensorProto, helper
+from scipy.spatial.transform import Rotation
 
 from pipeline.cli import main
 from pipeline.config import config_from_dict, load_config, to_toml
@@ -36,6 +37,7 @@ from pipeline.workspace import stage_run
 from pose.backproject import project
 from simulate.api import SimulationParams, simulate
 from simulate.geometry import CameraModel
+from simulate.streams import OPTICAL
 from warehouse.lake import Warehouse
 from warehouse.ledger import RunLedger
 from warehouse.tables import JOINT_NAMES, TABLES
@@ -379,3 +381,34 @@ def test_refined_joints_replace_xyz_by_key_in_row_order(warehouse: Warehouse) ->
     # Skeletons ingested again since: a row without its refined row.
     with pytest.raises(PipelineError, match="does not match its skeleton_joints"):
         with_refined_joints(warehouse, DATE, _skeleton_rows(4), [])
+
+
+def test_skeletons_in_another_frame_go_through_tf(built: Built, tmp_path: Path) -> None:
+    """Skeletons in a depth frame beside the image's: the static transform between the two
+    takes them into the camera's frame, where the joint keeps its depth, and back."""
+    wh = _copy(built, tmp_path)
+    (path,) = wh.partition_files("skeleton_joints", DATE)
+    skeleton = pq.read_table(path)
+    column = skeleton.schema.get_field_index("frame_id")
+    pq.write_table(skeleton.set_column(column, "frame_id", pa.array(
+        ["depth_optical"] * skeleton.num_rows)), path)
+    rotation = Rotation.from_euler("y", 2.0, degrees=True)
+    t = np.array([0.025, -0.01, 0.004])
+    (tf_path,) = wh.partition_files("tf", DATE)
+    tf = pq.read_table(tf_path)
+    row = {**tf.slice(0, 1).to_pylist()[0], "parent": OPTICAL, "child": "depth_optical",
+           "tx": t[0], "ty": t[1], "tz": t[2], "is_static": True,
+           **dict(zip(("qx", "qy", "qz", "qw"), rotation.as_quat().tolist(), strict=True))}
+    pq.write_table(pa.concat_tables([tf, pa.Table.from_pylist([row], schema=tf.schema)]),
+                   tf_path)
+    summary = _refine(wh)
+    assert summary.warnings == [] and summary.refined > 0
+    skeleton, refined = _tables(wh)
+    flags = refined["refined"].to_numpy(zero_copy_only=False)
+    _assert_kept(skeleton, refined, ~flags)
+    chosen = refined.filter(pa.array(flags))
+    in_camera = rotation.apply(_xyz(chosen)) + t
+    before = rotation.apply(_xyz(skeleton.filter(pa.array(flags)))) + t
+    uv = np.stack([chosen["u"].to_numpy(), chosen["v"].to_numpy()], axis=1)
+    np.testing.assert_allclose(project(in_camera, _camera()), uv, atol=1e-6, rtol=0)
+    np.testing.assert_allclose(in_camera[:, 2], before[:, 2], atol=1e-9, rtol=0)
