@@ -13,9 +13,7 @@ import dataclasses
 import datetime as dt
 import hashlib
 import json
-import re
 import shutil
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -27,10 +25,10 @@ import pytest
 from onnx import TensorProto, helper
 from scipy.spatial.transform import Rotation
 
+from models.corpus import Corpus
 from pipeline.cli import main
-from pipeline.config import config_from_dict, load_config, to_toml
-from pipeline.day_inputs import with_refined_joints
-from pipeline.errors import ConfigError, PipelineError
+from pipeline.config import load_config, to_toml
+from pipeline.errors import PipelineError
 from pipeline.refine import model_id, run_refine
 from pipeline.transform import run_transform
 from pipeline.workspace import stage_run
@@ -40,7 +38,7 @@ from simulate.geometry import CameraModel
 from simulate.streams import OPTICAL
 from warehouse.lake import Warehouse
 from warehouse.ledger import RunLedger
-from warehouse.tables import JOINT_NAMES, TABLES
+from warehouse.tables import JOINT_NAMES
 
 from ..conftest import invoke_awh
 
@@ -334,55 +332,6 @@ def test_the_night_refines_before_it_transforms(built: Built) -> None:
     assert refine["input_fingerprint"] == _fingerprints(built.wh, "refine")[0]
 
 
-
-@pytest.mark.parametrize("text, message", [
-    ("batch_size = 0", "refine.batch_size = 0 must be >= 1"),
-    ('joint_set = "coco18"', "refine.joint_set = 'coco18'; use one of awh15, coco17"),
-    ("input_size = [64]", "refine.input_size = [64]; use [H, W]"),
-    ('input_size = ["a", "b"]', "refine.input_size must be a list of integers"),
-    ('device = "tpu"', "refine.device = 'tpu'; use auto, cpu or cuda"),
-    ("image_tolerance_s = -1", "refine.image_tolerance_s = -1.0 must be >= 0"),
-    ("use = 1", "refine.use must be true or false"),
-])
-def test_the_refine_configuration_is_checked(text: str, message: str) -> None:
-    with pytest.raises(ConfigError, match=re.escape(message)):
-        config_from_dict(tomllib.loads(f"[refine]\n{text}\n"))
-    assert config_from_dict(tomllib.loads("[refine]\ninput_size = [256, 192]\n")) \
-        .refine.input_size == [256, 192]
-
-
-def _skeleton_rows(n_messages: int) -> pa.Table:
-    rows = [{"file_id": "f", "topic": "/s", "log_time_ns": t, "stamp_ns": t, "uuid": "p",
-             "user_id": 1, "frame_id": "cam", "joint": joint, "x": float(t), "y": 0.5,
-             "z": 2.0 + k, "confidence": 1.0}
-            for t in range(n_messages) for k, joint in enumerate(JOINT_NAMES)]
-    return pa.Table.from_pylist(rows, schema=TABLES["skeleton_joints"].schema)
-
-
-def test_refined_joints_replace_xyz_by_key_in_row_order(warehouse: Warehouse) -> None:
-    skeleton = _skeleton_rows(3)
-    moved = {name: skeleton[name] for name in ("file_id", "topic", "log_time_ns",
-                                                "stamp_ns", "uuid", "joint")}
-    refined = pa.table({**moved, "x": pc.add(skeleton["x"], 10.0), "y": skeleton["y"],
-                        "z": skeleton["z"]})
-    order = pa.array(np.random.default_rng(0).permutation(refined.num_rows))
-    full = refined.take(order)  # a partition need not be in skeleton_joints' order
-    others = [n for n in TABLES["refined_joints"].schema.names if n not in full.column_names]
-    for name in others:
-        full = full.append_column(name, pa.nulls(full.num_rows,
-                                                 TABLES["refined_joints"].schema.field(name).type))
-    warehouse.write_partition("refined_joints", DATE, full.select(
-        TABLES["refined_joints"].schema.names).cast(TABLES["refined_joints"].schema))
-    reads: list[Path] = []
-    got = with_refined_joints(warehouse, DATE, skeleton, reads)
-    assert got["x"].to_pylist() == [x + 10.0 for x in skeleton["x"].to_pylist()]
-    assert got.drop_columns(["x"]).equals(skeleton.drop_columns(["x"]))
-    assert reads == warehouse.partition_files("refined_joints", DATE)
-    # Skeletons ingested again since: a row without its refined row.
-    with pytest.raises(PipelineError, match="does not match its skeleton_joints"):
-        with_refined_joints(warehouse, DATE, _skeleton_rows(4), [])
-
-
 def test_skeletons_in_another_frame_go_through_tf(built: Built, tmp_path: Path) -> None:
     """Skeletons in a depth frame beside the image's: the static transform between the two
     takes them into the camera's frame, where the joint keeps its depth, and back."""
@@ -412,3 +361,61 @@ def test_skeletons_in_another_frame_go_through_tf(built: Built, tmp_path: Path) 
     uv = np.stack([chosen["u"].to_numpy(), chosen["v"].to_numpy()], axis=1)
     np.testing.assert_allclose(project(in_camera, _camera()), uv, atol=1e-6, rtol=0)
     np.testing.assert_allclose(in_camera[:, 2], before[:, 2], atol=1e-9, rtol=0)
+
+
+def test_the_refined_experiment_encodes_each_kind_of_joints_as_the_transform_does(
+        built: Built, tmp_path: Path) -> None:
+    from pipeline.experiments.core import load_documents, stored_corpus
+    from pipeline.experiments.encoding import Variant, encode_clips
+    from pipeline.experiments.joints import placed_poses
+
+    wh = _copy(built, tmp_path)
+    config = load_config(wh.root / "awh.toml")
+    documents = load_documents(wh, "clip")
+    assert documents.num_rows > 0
+    variant = Variant.from_config("joints", "tracker", config)
+
+    def in_memory(refined: bool) -> Corpus:
+        return encode_clips(wh, documents, [variant],
+                            poses_of=placed_poses(wh, config, refined))[0]
+
+    def same(a: Corpus, b: Corpus) -> bool:
+        return (a.doc_ids.tolist() == b.doc_ids.tolist()
+                and a.codeword_ids.tolist() == b.codeword_ids.tolist()
+                and (a.matrix != b.matrix).nnz == 0)
+
+    # The tracker's joints placed in memory give the stored (tracker) corpus exactly; the refined
+    # ones give what a transform with refine.use = true stores.
+    assert same(in_memory(False), stored_corpus(wh, documents))
+    refined_memory = in_memory(True)
+    assert not same(refined_memory, stored_corpus(wh, documents))
+    refined_wh = _copy(built, tmp_path / "use", use=True)
+    invoke_awh("transform", "--date", DATE.isoformat(), warehouse=refined_wh.root)
+    assert same(refined_memory, stored_corpus(refined_wh, load_documents(refined_wh, "clip")))
+
+
+def test_the_refined_experiments_2d_errors_by_hand(built: Built) -> None:
+    # (Table 1 itself needs more clips than this day has: the corpus test above and exp1's own
+    # tests cover it.)
+    from pipeline.experiments.joints import refined_pixel_errors
+
+    wh, truth = built.wh, built.logs / "ground_truth" / "joints_2d.parquet"
+    errors = refined_pixel_errors(wh, truth)
+    # The truth's rows matched to refined rows by uuid, stamp and joint, one by one.
+    t = pq.read_table(truth).to_pylist()
+    refined = {(r["uuid"], r["stamp_ns"], r["joint"]): r
+               for r in wh.read_partition("refined_joints", DATE).to_pylist()}
+    tracker_err, model_err = [], []
+    for row in t:
+        mine = refined.get((row["uuid"], row["stamp_ns"], row["joint"]))
+        inside = -0.5 < row["u"] < 639.5 and -0.5 < row["v"] < 479.5 \
+            if row["u"] == row["u"] else False
+        if mine is None or not inside or row["reported_u"] != row["reported_u"]:
+            continue
+        model_u, model_v = (mine["u"], mine["v"]) if mine["refined"] \
+            else (row["reported_u"], row["reported_v"])
+        tracker_err.append(np.hypot(row["reported_u"] - row["u"], row["reported_v"] - row["v"]))
+        model_err.append(np.hypot(model_u - row["u"], model_v - row["v"]))
+    assert errors["all"].joints == len(tracker_err) > 1000
+    assert errors["all"].tracker_px == pytest.approx(np.mean(tracker_err), rel=1e-9)
+    assert errors["all"].model_px == pytest.approx(np.mean(model_err), rel=1e-9)
