@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 
 from benchmarks.warehouses import ingested_warehouse
 from ingest.images import read_images
@@ -117,13 +118,24 @@ def _parts(logs: Path, date: dt.date, model: PoseModel, n: int, repeats: int
 
 
 def _recorded_rate(warehouse_root: Path, date: dt.date) -> tuple[int, float]:
-    """Skeleton messages of the day, and their rate over the span the robot recorded."""
+    """Skeleton messages of the day, and their rate while someone was tracked: messages over
+    the seconds covered by at least one track (the rate the robot logs crops to refine)."""
+    import pyarrow.compute as pc
+
     from warehouse.lake import Warehouse
 
     joints = Warehouse(warehouse_root).require().read_partition("skeleton_joints", date)
     messages = joints.num_rows // 15  # one row per joint of each person's message
-    times = joints["log_time_ns"].to_numpy()
-    return messages, messages / max((times.max() - times.min()) / 1e9, 1e-9)
+    spans = joints.group_by("uuid").aggregate([("log_time_ns", "min"), ("log_time_ns", "max")])
+    starts = np.sort(spans["log_time_ns_min"].to_numpy())
+    order = np.argsort(spans["log_time_ns_min"].to_numpy())
+    stops = pc.take(spans["log_time_ns_max"], pa.array(order)).to_numpy()
+    covered, reach = 0, None
+    for start, stop in zip(starts.tolist(), np.maximum.accumulate(stops).tolist(), strict=True):
+        lo = start if reach is None else max(start, reach)
+        covered += max(0, stop - lo)
+        reach = stop if reach is None else max(reach, stop)
+    return messages, messages / max(covered / 1e9, 1e-9)
 
 
 def main() -> None:
@@ -149,7 +161,7 @@ def main() -> None:
         messages, rate = _recorded_rate(tmp / "wh", args.date)
         devices = ["cpu"] + (["cuda"] if _has_cuda() else [])
         print(f"pose refinement, {args.date}: {messages:,} skeleton messages, logged at "
-              f"{rate:.1f} per second of recording; model {model_path.name}")
+              f"{rate:.1f} per second while someone is tracked; model {model_path.name}")
         for device in devices:
             config_on = _on_device(config, device)
             stage_s, summary = _stage(tmp / "wh", config_on, args.date, model_path,
