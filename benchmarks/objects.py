@@ -16,11 +16,10 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
-import statistics
 import tempfile
-import time
 from pathlib import Path
 
+from benchmarks.models import timed
 from benchmarks.warehouses import ingested_warehouse
 from pipeline.config import Config, segmentation_params
 from pipeline.objects_learn import registered_clouds
@@ -31,12 +30,8 @@ DAY = dt.date(2026, 12, 7)
 
 
 def _median_time(step, repeats: int):
-    times, result = [], None
-    for _ in range(repeats):
-        started = time.perf_counter()
-        result = step()
-        times.append(time.perf_counter() - started)
-    return statistics.median(times), result
+    seconds, results = timed(step, repeats)
+    return seconds, results[-1]
 
 
 def main() -> None:

@@ -21,9 +21,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
-import statistics
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -31,6 +29,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
+from benchmarks.models import timed
 from benchmarks.warehouses import ingested_warehouse
 from ingest.images import read_images
 from pipeline.config import Config
@@ -48,12 +47,9 @@ PARTS = ("JPEG decode", "crop", "model", "heatmap decode", "back-projection")
 
 
 def _median(step: Callable[[], Any], repeats: int) -> tuple[float, Any]:
-    times, result = [], None
-    for _ in range(repeats):
-        started = time.perf_counter()
-        result = step()
-        times.append(time.perf_counter() - started)
-    return statistics.median(times), result
+    """The median seconds of ``repeats`` calls, and the last call's result."""
+    seconds, results = timed(step, repeats)
+    return seconds, results[-1]
 
 
 def _model(path: Path | None, logs: Path, tmp: Path) -> Path:

@@ -330,9 +330,9 @@ def refined_table(joints: pa.Table, day: DayMessages, choice: JointChoice, model
     def kept_or(name: str, axis: int) -> pa.Array:
         values = joints[name].to_numpy(zero_copy_only=False).astype(np.float64)
         tracker_null = joints[name].is_null().to_numpy(zero_copy_only=False)
-        # The depth is the tracker's: z itself where skeleton and image share a frame.
-        moves = refined & (day.framed[msg] if axis == 2 else True)
-        values = np.where(moves, day.model_xyz[msg, safe, axis], values)
+        # A refined z is the tracker's depth of the same body joint (pose.merge), exactly where
+        # skeleton and image share a frame.
+        values = np.where(refined, day.model_xyz[msg, safe, axis], values)
         return pa.array(values, pa.float64(), mask=tracker_null & ~refined)
 
     def model_column(values: np.ndarray, where: np.ndarray, dtype: pa.DataType) -> pa.Array:

@@ -20,7 +20,7 @@ from pose.backproject import backproject, project, undistort_points
 from pose.crops import crop_people, normalise, person_boxes
 from pose.decode import crop_to_image
 from pose.joint_sets import map_to_awh
-from pose.merge import tracked_joints
+from pose.merge import mirrored_people, same_joint_depths, tracked_joints
 from warehouse.tables import JOINT_NAMES
 
 if TYPE_CHECKING:
@@ -53,7 +53,8 @@ class DayMessages:
     model_uv : ndarray of float64, shape (m, 15, 2)
         The model's pixels in the image (distorted, as the camera saw them); NaN where none.
     model_xyz : ndarray of float64, shape (m, 15, 3)
-        Those pixels undistorted and back-projected at the tracker's depth, metres.
+        Those pixels undistorted and back-projected at the tracker's depth of the same body
+        joint (:func:`pose.merge.same_joint_depths`), metres.
     score : ndarray of float64, shape (m, 15)
         The model's scores; NaN where it did not run.
     framed : ndarray of bool, shape (m,)
@@ -264,7 +265,9 @@ def refine_batch(items: list[tuple[LoggedImage, list[int], CameraInfo]], day: Da
             ideal = undistort_points(in_image, camera.k, camera.d,
                                      camera.distortion_model or "plumb_bob")
         day.model_uv[mine] = in_image
-        back = backproject(ideal, xyz[..., 2], camera.k)
+        tracker_uv = np.where(day.tracked[mine][..., None], uv[ok], np.nan)
+        depth = same_joint_depths(xyz[..., 2], mirrored_people(ideal, tracker_uv))
+        back = backproject(ideal, depth, camera.k)
         if moved.any():  # and back into the skeleton's frame
             back[moved] = _apply(_inverse(day.to_image[mine][moved]), back[moved])
         day.model_xyz[mine] = back

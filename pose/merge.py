@@ -11,6 +11,12 @@ tracker's position where the model has nothing better to say:
 - ``untracked``: the tracker did not track it (confidence 0, or no finite position in front of
   the camera): there is no depth to keep.
 
+A refined joint keeps the depth of the *same body joint*: where the model sees a person's sides
+the other way round from the tracker (:func:`mirrored_people`: the tracker reported them
+mirrored, as a depth tracker does when a person turns their back), the model's left hand takes
+the depth of what the tracker called the right hand, which is where that hand is
+(:func:`same_joint_depths`).
+
 Everything here works on (messages, 15) arrays at once, whatever the message count.
 """
 
@@ -21,7 +27,24 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["JointChoice", "choose_joints", "nearest_stamps", "tracked_joints"]
+from ingest.msgs.definitions import JOINT_NAMES
+
+__all__ = ["MIRROR", "JointChoice", "choose_joints", "mirrored_people", "nearest_stamps",
+           "same_joint_depths", "tracked_joints"]
+
+
+def _mirror_name(name: str) -> str:
+    if name.startswith("left_"):
+        return "right_" + name.removeprefix("left_")
+    if name.startswith("right_"):
+        return "left_" + name.removeprefix("right_")
+    return name
+
+
+MIRROR = np.array([JOINT_NAMES.index(_mirror_name(n)) for n in JOINT_NAMES])
+"""Each of our joints' counterpart on the other side (itself for head, neck and torso)."""
+_LEFT = np.array([i for i, n in enumerate(JOINT_NAMES) if n.startswith("left_")])
+_RIGHT = MIRROR[_LEFT]
 
 
 def nearest_stamps(stamps_ns: NDArray[np.int64], candidates_ns: NDArray[np.int64],
@@ -121,3 +144,57 @@ def choose_joints(tracked: NDArray[np.bool_], has_image: NDArray[np.bool_],
         strong = (score >= min_score) & np.isfinite(model_xyz).all(axis=-1)
     refined = seen & strong
     return JointChoice(refined, tracked & ~seen, seen & ~strong, ~tracked)
+
+
+def mirrored_people(model_uv: NDArray[np.float64], tracker_uv: NDArray[np.float64]
+                    ) -> NDArray[np.bool_]:
+    """Whether the model sees each person's left and right the other way round from the tracker.
+
+    Over the left/right pairs whose four pixels are known, the model's joints are compared with
+    the tracker's as they are and exchanged: mirrored where the exchanged ones lie nearer in
+    all (summed pixel distances).
+
+    Parameters
+    ----------
+    model_uv, tracker_uv : ndarray of shape (m, 15, 2)
+        The model's pixels and the tracker's joints projected, in one image's pixels (NaN where
+        unknown).
+
+    Returns
+    -------
+    ndarray of bool, shape (m,)
+        False where no pair is known.
+    """
+    ml, mr = model_uv[:, _LEFT], model_uv[:, _RIGHT]
+    tl, tr = tracker_uv[:, _LEFT], tracker_uv[:, _RIGHT]
+    known = np.isfinite(ml).all(-1) & np.isfinite(mr).all(-1) & np.isfinite(tl).all(-1) \
+        & np.isfinite(tr).all(-1)
+
+    def gap(a: NDArray, b: NDArray) -> NDArray:
+        return np.where(known, np.linalg.norm(np.nan_to_num(a - b), axis=-1), 0.0)
+
+    same = (gap(ml, tl) + gap(mr, tr)).sum(axis=1)
+    exchanged = (gap(ml, tr) + gap(mr, tl)).sum(axis=1)
+    return known.any(axis=1) & (exchanged < same)
+
+
+def same_joint_depths(depth: NDArray[np.float64], mirrored: NDArray[np.bool_]
+                      ) -> NDArray[np.float64]:
+    """The tracker's depth of each joint as the model names it: of the counterpart joint for the
+    people the tracker mirrored (:func:`mirrored_people`) where the tracker has that depth, else
+    of the joint itself.
+
+    Parameters
+    ----------
+    depth : ndarray of shape (m, 15)
+        The tracker's depths (z, metres).
+    mirrored : ndarray of bool, shape (m,)
+
+    Returns
+    -------
+    ndarray of shape (m, 15)
+    """
+    counterpart = depth[:, MIRROR]
+    return np.where(np.asarray(mirrored, bool)[:, None] & np.isfinite(counterpart), counterpart,
+                    depth)
+

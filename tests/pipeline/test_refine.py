@@ -195,7 +195,32 @@ def test_kept_joints_are_the_trackers(built: Built) -> None:
     kept = ~refined["refined"].to_numpy(zero_copy_only=False)
     _assert_kept(skeleton, refined, kept)
     assert refined["u"].filter(pa.array(kept)).null_count == int(kept.sum())
-    assert refined["z"].equals(skeleton["z"])  # refined or not, the depth is the tracker's
+    _assert_same_joint_depths(skeleton, refined, refined["z"].to_numpy(zero_copy_only=False),
+                              skeleton["z"].to_numpy(zero_copy_only=False))
+
+
+def _assert_same_joint_depths(skeleton: pa.Table, refined: pa.Table, z: np.ndarray,
+                              tracker_z: np.ndarray) -> None:
+    """Refined or not, each joint's depth is the tracker's, of that joint or (the person seen
+    mirrored) of its counterpart on the other side; one choice per message's refined joints."""
+    from pose.merge import MIRROR
+
+    index = {(r["file_id"], r["log_time_ns"], r["uuid"], r["joint"]): k
+             for k, r in enumerate(skeleton.select(["file_id", "log_time_ns", "uuid", "joint"])
+                                   .to_pylist())}
+    keys = refined.select(["file_id", "log_time_ns", "uuid", "joint"]).to_pylist()
+    flags = refined["refined"].to_numpy(zero_copy_only=False)
+    choice: dict[tuple, set[bool]] = {}
+    for k, key in enumerate(keys):
+        other = (*list(key.values())[:3], JOINT_NAMES[MIRROR[JOINT_NAMES.index(key["joint"])]])
+        own, counterpart = tracker_z[index[tuple(key.values())]], tracker_z[index[other]]
+        if np.isnan(z[k]):
+            assert np.isnan(own)
+            continue
+        assert z[k] in (own, counterpart), key
+        if flags[k] and own != counterpart and np.isfinite(counterpart):
+            choice.setdefault(other[:3], set()).add(bool(z[k] == own))
+    assert all(len(c) == 1 for c in choice.values())
 
 
 def test_refined_joints_are_the_models_pixels_at_the_trackers_depth(built: Built) -> None:
@@ -357,10 +382,12 @@ def test_skeletons_in_another_frame_go_through_tf(built: Built, tmp_path: Path) 
     _assert_kept(skeleton, refined, ~flags)
     chosen = refined.filter(pa.array(flags))
     in_camera = rotation.apply(_xyz(chosen)) + t
-    before = rotation.apply(_xyz(skeleton.filter(pa.array(flags)))) + t
     uv = np.stack([chosen["u"].to_numpy(), chosen["v"].to_numpy()], axis=1)
     np.testing.assert_allclose(project(in_camera, _camera()), uv, atol=1e-6, rtol=0)
-    np.testing.assert_allclose(in_camera[:, 2], before[:, 2], atol=1e-9, rtol=0)
+    all_in_camera = rotation.apply(_xyz(refined)) + t
+    tracker_in_camera = rotation.apply(_xyz(skeleton)) + t
+    _assert_same_joint_depths(skeleton, refined, np.round(all_in_camera[:, 2], 9),
+                              np.round(tracker_in_camera[:, 2], 9))
 
 
 def test_the_refined_experiment_encodes_each_kind_of_joints_as_the_transform_does(

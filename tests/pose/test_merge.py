@@ -40,3 +40,33 @@ def test_each_joint_has_one_reason() -> None:
     assert choice.no_image[1, 3:].all() and not choice.refined[1].any()
     assert choice.weak[[0, 2]][:, [4, 5]].all()
     assert choice.refined[[0, 2]][:, 6:].all() and choice.refined[0, 3]
+
+
+def test_a_person_the_tracker_mirrored_is_told_from_their_pixels() -> None:
+    from ingest.msgs.definitions import JOINT_NAMES
+    from pose.merge import MIRROR, mirrored_people
+
+    left, right = JOINT_NAMES.index("left_hand"), JOINT_NAMES.index("right_hand")
+    assert MIRROR[left] == right and MIRROR[right] == left
+    assert MIRROR[JOINT_NAMES.index("head")] == JOINT_NAMES.index("head")
+    tracker = np.full((3, 15, 2), np.nan)
+    tracker[:, left], tracker[:, right] = (100.0, 50.0), (200.0, 50.0)
+    model = tracker.copy()
+    model[1, left], model[1, right] = (195.0, 52.0), (104.0, 49.0)  # the other way round
+    model[2] = np.nan  # the model found nothing: no evidence either way
+    assert mirrored_people(model, tracker).tolist() == [False, True, False]
+
+
+def test_a_refined_joint_keeps_the_depth_of_the_same_body_joint() -> None:
+    from ingest.msgs.definitions import JOINT_NAMES
+    from pose.merge import same_joint_depths
+
+    depth = np.tile(np.arange(15, dtype=float), (2, 1))
+    got = same_joint_depths(depth, np.array([False, True]))
+    assert got[0].tolist() == list(range(15))
+    hand = JOINT_NAMES.index("left_hand")
+    assert got[1, hand] == JOINT_NAMES.index("right_hand")  # the tracker's "right" hand
+    assert got[1, JOINT_NAMES.index("torso")] == JOINT_NAMES.index("torso")
+    depth[1, JOINT_NAMES.index("right_foot")] = np.nan  # no counterpart depth: its own
+    assert same_joint_depths(depth, np.array([False, True]))[1, JOINT_NAMES.index("left_foot")] \
+        == JOINT_NAMES.index("left_foot")
