@@ -4,8 +4,9 @@ The depth tracker's joints go wrong where people touch things (a hand snapped on
 or turn their back (left and right swapped). ``awh refine --date D`` crops each tracked person
 from the RGB frame logged with the skeleton, runs a 2D pose model on the crop, and writes
 ``refined_joints``: every ``skeleton_joints`` row of D, its joint moved to the model's pixel at
-the tracker's own depth where the model is sure of it (:mod:`pose.merge` says which joints keep
-the tracker's position, and why). ``refine.use`` makes the transform read these joints.
+the tracker's depth of the same body joint where the model is sure of it (:mod:`pose.merge`
+says which joints keep the tracker's position, and why, and whose depth a joint takes when the
+tracker mirrored the person). ``refine.use`` makes the transform read these joints.
 
 Images come from the sources themselves (bronze ``images`` holds references only), read as a
 stream and decoded a batch at a time, so a day of 20,000 frames is never held decoded. A
@@ -14,8 +15,8 @@ within ``refine.image_tolerance_s``.
 
 The tracker's joints are projected with the intrinsics of the image's camera, and the model's
 pixels back-projected with them. Where the skeletons are in the image's own optical frame (the
-simulator's camera, OpenNI with depth registration on), a refined joint keeps the tracker's z
-exactly. Where they are in another frame (a depth camera beside the RGB one), the source's tf
+simulator's camera, OpenNI with depth registration on), a refined joint's z is exactly a
+tracker's z. Where they are in another frame (a depth camera beside the RGB one), the source's tf
 (static and dynamic, as the transform stage reads it) takes them into the image's frame at
 each message's stamp, the joint keeps its depth there, and comes back; where tf has no path
 between the two frames they are taken as registered, and a warning says so.

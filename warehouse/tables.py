@@ -338,7 +338,7 @@ _SPECS: tuple[TableSpec, ...] = (
             ("joint", pa.string()),
             ("x", pa.float64()),  # camera optical frame, metres: refined, or the tracker's
             ("y", pa.float64()),
-            ("z", pa.float64()),  # the tracker's, where skeleton and image share a frame
+            ("z", pa.float64()),  # the tracker's depth of the same body joint (pose.merge)
             ("u", pa.float64()),  # the pose model's pixel in the image; null where kept
             ("v", pa.float64()),
             ("score", pa.float32()),  # the model's score; null where it did not run
