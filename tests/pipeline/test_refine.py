@@ -3,8 +3,9 @@ skeleton row, kept joints exactly the tracker's, refined ones at the model's pix
 tracker's depth; messages without an image and weak peaks keep everything; the transform's
 switch; the errors; and the nightly stage.
 
-The pose model is a hand-built ONNX graph that meets the model-file contract and puts each
-joint at a fixed place in the crop, with a fixed peak: ten joints sure (0.9), five weak (0.2).
+The pose models are hand-built ONNX graphs that meet the model-file contract
+(:mod:`.pose_models`): one puts each joint at a fixed place in the crop, with a fixed peak (ten
+joints sure, 0.9; five weak, 0.2); another is an RTMPose-like SimCC model of COCO's 17 joints.
 """
 
 from __future__ import annotations
@@ -17,12 +18,10 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import onnx
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 import pytest
-from onnx import TensorProto, helper
 from scipy.spatial.transform import Rotation
 
 from models.corpus import Corpus
@@ -41,50 +40,13 @@ from warehouse.ledger import RunLedger
 from warehouse.tables import JOINT_NAMES
 
 from ..conftest import invoke_awh
+from .pose_models import N_SURE, SURE, WEAK, fixed_heatmap_model, simcc_coco_model
 
 DATE = dt.date(2026, 12, 7)
 PEOPLE = 6  # about 1,500 frames
-H, W, STRIDE = 64, 48, 4
-SURE, WEAK = 0.9, 0.2
-N_SURE = 10  # joints 0..9 peak at SURE, 10..14 at WEAK
 MIN_SCORE = 0.3
 SILVER = ("observations", "poses", "documents", "qsr_intervals", "interval_edges",
           "codeword_counts", "codebook")
-
-
-def _model(path: Path) -> Path:
-    """Heatmaps (N, 15, H/4, W/4): fixed Gaussians, plus zero times the input (so the graph
-    reads it)."""
-    h, w = H // STRIDE, W // STRIDE
-    rows, cols = np.mgrid[0:h, 0:w]
-    base = np.zeros((1, 15, h, w), np.float32)
-    for j in range(15):
-        # Peaks on cells, inside the border: the decoder's quarter-cell shift is 0 there.
-        cy, cx = 2 + (j * 5) % (h - 4), 2 + (j * 3) % (w - 4)
-        base[0, j] = (SURE if j < N_SURE else WEAK) * np.exp(-((rows - cy) ** 2
-                                                               + (cols - cx) ** 2) / 2.0)
-    nodes = [
-        helper.make_node("AveragePool", ["input"], ["pooled"], kernel_shape=[STRIDE, STRIDE],
-                         strides=[STRIDE, STRIDE]),
-        helper.make_node("ReduceMean", ["pooled"], ["grey"], axes=[1], keepdims=1),
-        helper.make_node("Mul", ["grey", "zero"], ["nothing"]),
-        helper.make_node("Add", ["nothing", "base"], ["heatmaps"]),
-    ]
-    graph = helper.make_graph(
-        nodes, "fixed_joints",
-        [helper.make_tensor_value_info("input", TensorProto.FLOAT, ["N", 3, H, W])],
-        [helper.make_tensor_value_info("heatmaps", TensorProto.FLOAT, ["N", 15, h, w])],
-        [onnx.numpy_helper.from_array(np.zeros((1,), np.float32), "zero"),
-         onnx.numpy_helper.from_array(base, "base")])
-    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
-    meta = {"joint_set": "awh15", "input_size": json.dumps([H, W]),
-            "mean": json.dumps([123.675, 116.28, 103.53]),
-            "std": json.dumps([58.395, 57.12, 57.375]), "output": "heatmap"}
-    for key, value in meta.items():
-        prop = model.metadata_props.add()
-        prop.key, prop.value = f"awh.{key}", value
-    onnx.save(model, str(path))
-    return path
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,7 +72,7 @@ def _fingerprints(wh: Warehouse, stage: str) -> list[str]:
 def built(tmp_path_factory: pytest.TempPathFactory) -> Built:
     """The day ingested, transformed with the tracker's joints, then refined."""
     base = tmp_path_factory.mktemp("refine")
-    model = _model(base / "fixed.onnx")
+    model = fixed_heatmap_model(base / "fixed.onnx")
     logs = base / "logs"
     simulate(SimulationParams(out=logs, days=1, start_date=DATE, seed=0, people_per_day=PEOPLE,
                               images=True, sweeps=False))
@@ -446,3 +408,26 @@ def test_the_refined_experiments_2d_errors_by_hand(built: Built) -> None:
     assert errors["all"].joints == len(tracker_err) > 1000
     assert errors["all"].tracker_px == pytest.approx(np.mean(tracker_err), rel=1e-9)
     assert errors["all"].model_px == pytest.approx(np.mean(model_err), rel=1e-9)
+
+
+def test_an_rtmpose_like_coco_model_refines_every_joint_through_the_joint_table(
+        built: Built, tmp_path: Path) -> None:
+    """No metadata: the joint set is found from its 17 outputs (COCO), SimCC from its two."""
+    model = simcc_coco_model(tmp_path / "coco.onnx")
+    wh = _copy(built, tmp_path, min_score=0.5)
+    invoke_awh("refine", "--date", DATE.isoformat(), "--model", str(model), warehouse=wh.root)
+    skeleton, refined = _tables(wh)
+    flags = refined["refined"].to_numpy(zero_copy_only=False)
+    assert np.array_equal(flags, _tracked(skeleton))  # COCO gives all 15 of ours
+    by_message: dict[tuple, dict[str, np.ndarray]] = {}
+    for r in refined.filter(pa.array(flags)).to_pylist():
+        key = (r["file_id"], r["log_time_ns"], r["uuid"])
+        by_message.setdefault(key, {})[r["joint"]] = np.array([r["u"], r["v"]])
+    full = [j for j in by_message.values() if len(j) == 15]
+    assert len(full) > 100
+    for joints in full:
+        # Our neck is COCO's shoulders' mean, our torso its shoulders' and hips' mean.
+        shoulders = (joints["left_shoulder"] + joints["right_shoulder"]) / 2
+        np.testing.assert_allclose(joints["neck"], shoulders, atol=1e-6)
+        hips = (joints["left_hip"] + joints["right_hip"]) / 2
+        np.testing.assert_allclose(joints["torso"], (shoulders + hips) / 2, atol=1e-6)
