@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pyarrow as pa
 import pyarrow.compute as pc
+from scipy.spatial.transform import Rotation
 
 from ingest.images import CameraInfo, ImageDecodeError, LoggedImage
 from pose.backproject import backproject, project, undistort_points
@@ -21,6 +22,7 @@ from pose.crops import crop_people, normalise, person_boxes
 from pose.decode import crop_to_image
 from pose.joint_sets import map_to_awh
 from pose.merge import mirrored_people, same_joint_depths, tracked_joints
+from transforms.tf_buffer import Rigid
 from warehouse.tables import JOINT_NAMES
 
 if TYPE_CHECKING:
@@ -182,14 +184,9 @@ class BatchOutcome:
     problems: list[str]
 
 
-def _apply(rigid: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Points (n, k, 3) through rigid transforms [R | t] of shape (n, 3, 4)."""
-    return np.einsum("nij,nkj->nki", rigid[:, :, :3], points) + rigid[:, None, :, 3]
-
-
-def _inverse(rigid: np.ndarray) -> np.ndarray:
-    rotation = np.swapaxes(rigid[:, :, :3], 1, 2)
-    return np.concatenate([rotation, -rotation @ rigid[:, :, 3:]], axis=2)
+def _rigid(matrices: np.ndarray) -> Rigid:
+    """Rigid transforms [R | t] of shape (n, 3, 4) as tf's :class:`transforms.tf_buffer.Rigid`."""
+    return Rigid(Rotation.from_matrix(matrices[:, :, :3]), matrices[:, :, 3])
 
 
 def _decode(image: LoggedImage) -> np.ndarray | ImageDecodeError:
@@ -248,7 +245,7 @@ def refine_batch(items: list[tuple[LoggedImage, list[int], CameraInfo]], day: Da
         moved = day.framed[mine]
         if moved.any():  # into the camera's frame, where the image's depth is measured
             xyz = xyz.copy()
-            xyz[moved] = _apply(day.to_image[mine][moved], xyz[moved])
+            xyz[moved] = _rigid(day.to_image[mine][moved]).apply(xyz[moved])
         uv = project(xyz, camera.k)
         boxes = person_boxes(uv, day.tracked[mine] & np.isfinite(uv).all(axis=-1),
                              aspect=width / height, padding=padding)
@@ -269,7 +266,7 @@ def refine_batch(items: list[tuple[LoggedImage, list[int], CameraInfo]], day: Da
         depth = same_joint_depths(xyz[..., 2], mirrored_people(ideal, tracker_uv))
         back = backproject(ideal, depth, camera.k)
         if moved.any():  # and back into the skeleton's frame
-            back[moved] = _apply(_inverse(day.to_image[mine][moved]), back[moved])
+            back[moved] = _rigid(day.to_image[mine][moved]).inverse().apply(back[moved])
         day.model_xyz[mine] = back
         day.score[mine] = score
         day.has_image[mine] = True
