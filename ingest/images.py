@@ -18,7 +18,7 @@ import numpy as np
 
 from ingest.convert import field, stamp_ns
 from ingest.decode import Decoders, NoDefinitionError
-from ingest.errors import IngestError
+from ingest.errors import DamagedSourceError, IngestError
 from ingest.log_readers import open_log
 from ingest.reader import MessageBatch
 from ingest.sources import Source, SourceFormat
@@ -103,7 +103,8 @@ class ImageStream:
     Iterating yields each wanted image in file order, undecoded, so that a day of images is
     never held at once; :attr:`cameras` fills as the stream passes each camera's first
     ``sensor_msgs/CameraInfo`` (logged beside its images, so it is there by the images after
-    the first few).
+    the first few). A source damaged part-way (a file cut short by a copy or a crash) yields
+    the images before the damage and ends, with :attr:`damage` saying what it is.
 
     Parameters
     ----------
@@ -120,8 +121,15 @@ class ImageStream:
                  wanted: dict[str, set[int]] | None = None) -> None:
         self.path, self.format, self.wanted = path, format, wanted
         self.cameras: dict[str, CameraInfo] = {}
+        self.damage = ""
 
     def __iter__(self) -> Iterator[LoggedImage]:
+        try:
+            yield from self._images()
+        except DamagedSourceError as err:  # as ingest does: what came before the damage stands
+            self.damage = err.reason
+
+    def _images(self) -> Iterator[LoggedImage]:
         decoders = Decoders()
         for batch in _batches(self.path, self.format, IMAGE_TYPES | {CAMERA_INFO}):
             conn = batch.connection

@@ -275,6 +275,10 @@ class _SourceWork:
             if batch.n_people >= self.model.batch_size:
                 self._run(batch.take_ready(stream.cameras))
         self._run(batch.take_ready(stream.cameras))
+        if stream.damage:
+            _warn(summary, f"{path} ({file_id}) is damaged ({stream.damage}): the images before "
+                  f"the damage were used; {sum(map(len, people.values()))} skeleton messages "
+                  "keep the tracker's joints")
         if batch.n_people:
             _warn(summary, f"{file_id}: no camera_info for frame(s) {sorted(batch.frames())}: "
                   f"{batch.n_people} skeleton messages keep the tracker's joints")

@@ -100,6 +100,20 @@ def test_intrinsics_are_the_simulated_camera(logs: dict[str, Path], fmt: str) ->
     assert info.distortion_model == "plumb_bob" and not np.any(info.d)
 
 
+def test_a_source_cut_short_yields_the_images_before_the_cut(logs: dict[str, Path],
+                                                             tmp_path: Path) -> None:
+    every, _ = read_images(logs["mcap"], "mcap")
+    cut = tmp_path / "cut.mcap"
+    data = logs["mcap"].read_bytes()
+    cut.write_bytes(data[: len(data) // 2])  # a copy that stopped half-way
+    stream = ImageStream(cut, "mcap")
+    got = list(stream)
+    assert stream.damage and 0 < len(got) < len(every)
+    assert [i.log_time_ns for i in got] == [i.log_time_ns for i in every[:len(got)]]
+    assert np.array_equal(got[-1].rgb(), every[len(got) - 1].rgb())
+    assert ImageStream(logs["mcap"], "mcap").damage == ""
+
+
 def test_only_the_wanted_images_are_read(logs: dict[str, Path]) -> None:
     every, _ = read_images(logs["mcap"], "mcap")
     times = {every[3].log_time_ns, every[40].log_time_ns}
